@@ -1,0 +1,50 @@
+"""The byte map as a markdown table, derived from the decoder itself.
+
+Walks all 256 values through both decoders and merges runs of the same kind,
+so the documentation cannot drift from the code.
+"""
+
+from __future__ import annotations
+
+from ._codec import decode_command, decode_report
+from ._messages import FingerAngle, Force, Invalid, PreContact, Status
+from ._table import FORCE_OFFSET, STATUS_MEANING
+
+
+def _kind(msg: object) -> str:
+    if isinstance(msg, FingerAngle):
+        return "finger bend beta = byte (deg)"
+    if isinstance(msg, PreContact):
+        return "pre-contact distance alpha = byte (deg; 50 = nothing in range)"
+    if isinstance(msg, Force):
+        return f"force F% = byte - {FORCE_OFFSET} (0..100 % of F_max)"
+    if isinstance(msg, Status):
+        return f"`{msg.code.name}`: {STATUS_MEANING[msg.code]}"
+    assert isinstance(msg, Invalid)
+    return "reserved: counted as invalid and ignored"
+
+
+def _runs(decode) -> list[tuple[int, int, str]]:
+    runs: list[tuple[int, int, str]] = []
+    for b in range(256):
+        kind = _kind(decode(b))
+        if runs and runs[-1][2] == kind and not kind.startswith("`"):
+            runs[-1] = (runs[-1][0], b, kind)
+        else:
+            runs.append((b, b, kind))
+    return runs
+
+
+def byte_map_markdown() -> str:
+    """Markdown tables of every byte value in both directions."""
+    out = []
+    for title, decode in (
+        ("haptic_pc -> vr_pc (reports)", decode_report),
+        ("vr_pc -> haptic_pc (commands)", decode_command),
+    ):
+        out.append(f"{title}:\n\n| byte | meaning |\n|---|---|")
+        for lo, hi, kind in _runs(decode):
+            span = f"{lo}" if lo == hi else f"{lo}..{hi}"
+            out.append(f"| {span} | {kind} |")
+        out.append("")
+    return "\n".join(out)

@@ -1,0 +1,107 @@
+"""The byte map: every one of the 256 values, in both directions, in one table.
+
+Rules of this module: it is data. Ranges of payload bytes and the reserved
+status codes live here and nowhere else; the codec and the README's byte map
+are derived from it. Nothing here knows about ports, clocks or either app.
+
+Directions:
+
+* *report*: haptic_pc -> vr_pc (finger bend angle beta).
+* *command*: vr_pc -> haptic_pc (pre-contact distance alpha or force percent).
+"""
+
+from __future__ import annotations
+
+import enum
+
+#: Largest pre-contact distance the wire carries, deg. 50 = "nothing in range".
+ALPHA_MAX_DEG = 50
+#: Largest finger bend angle, deg (fully retracted into the palm).
+BETA_MAX_DEG = 180
+#: First force byte: F% = byte - FORCE_OFFSET.
+FORCE_OFFSET = 51
+#: Largest force percentage (100 % = rigid contact, F_max).
+FORCE_MAX_PERCENT = 100
+
+REPORT_BETA = range(0, BETA_MAX_DEG + 1)  # 0..180
+COMMAND_ALPHA = range(0, ALPHA_MAX_DEG + 1)  # 0..50
+COMMAND_FORCE = range(FORCE_OFFSET, FORCE_OFFSET + FORCE_MAX_PERCENT + 1)  # 51..151
+
+
+class StatusCode(enum.IntEnum):
+    """Reserved codes. The value is the byte on the wire.
+
+    Report-direction codes sit in 181..255, command-direction codes in
+    152..255; each code is valid only in the directions listed in
+    :data:`STATUS_DIRECTIONS`.
+    """
+
+    #: Start-up: the sender asks the peer to acknowledge. Repeated until answered,
+    #: because pyserial's ``open()`` flushes bytes sent before the peer opened.
+    HELLO = 0xF0  # 240
+    #: Answer to HELLO.
+    HELLO_ACK = 0xF1  # 241
+    #: The sender is stopping on purpose (not a link failure).
+    STOP = 0xF2  # 242
+    #: "I am alive, nothing to say" (keeps the peer's watchdog fed).
+    KEEPALIVE = 0xF3  # 243
+    #: DECAFF-B: no object inside the bounding zone ahead of the finger.
+    ZONE_EMPTY = 0xE0  # 224
+    #: DECAFF-B: an object is inside the bounding zone (depth alpha_star).
+    ZONE_OCCUPIED = 0xE1  # 225
+    #: haptic_pc's controller mode, reported to the display (optional).
+    MODE_FREE = 0xC8  # 200: free approach, drum led by the finger
+    MODE_HOLD = 0xC9  # 201: drum latched at the surface (position control)
+    MODE_FORCE = 0xCA  # 202: PWM force control
+    MODE_SAFE = 0xCB  # 203: safe state (watchdog, kill, foot switch released)
+
+
+class Direction(enum.Enum):
+    REPORT = "haptic_pc -> vr_pc"
+    COMMAND = "vr_pc -> haptic_pc"
+
+
+_BOTH = frozenset({Direction.REPORT, Direction.COMMAND})
+
+#: Where each status code may appear.
+STATUS_DIRECTIONS: dict[StatusCode, frozenset[Direction]] = {
+    StatusCode.HELLO: _BOTH,
+    StatusCode.HELLO_ACK: _BOTH,
+    StatusCode.STOP: _BOTH,
+    StatusCode.KEEPALIVE: _BOTH,
+    StatusCode.ZONE_EMPTY: frozenset({Direction.COMMAND}),
+    StatusCode.ZONE_OCCUPIED: frozenset({Direction.COMMAND}),
+    StatusCode.MODE_FREE: frozenset({Direction.REPORT}),
+    StatusCode.MODE_HOLD: frozenset({Direction.REPORT}),
+    StatusCode.MODE_FORCE: frozenset({Direction.REPORT}),
+    StatusCode.MODE_SAFE: frozenset({Direction.REPORT}),
+}
+
+STATUS_MEANING: dict[StatusCode, str] = {
+    StatusCode.HELLO: "start-up hello, repeated until acknowledged",
+    StatusCode.HELLO_ACK: "acknowledges a hello",
+    StatusCode.STOP: "sender stops on purpose",
+    StatusCode.KEEPALIVE: "keep-alive, no payload",
+    StatusCode.ZONE_EMPTY: "DECAFF-B: bounding zone empty",
+    StatusCode.ZONE_OCCUPIED: "DECAFF-B: object in bounding zone",
+    StatusCode.MODE_FREE: "controller mode: free approach",
+    StatusCode.MODE_HOLD: "controller mode: drum held at surface",
+    StatusCode.MODE_FORCE: "controller mode: PWM force control",
+    StatusCode.MODE_SAFE: "controller mode: safe state",
+}
+
+
+def _check_table() -> None:
+    for code in StatusCode:
+        dirs = STATUS_DIRECTIONS[code]
+        if Direction.REPORT in dirs and code in REPORT_BETA:
+            raise AssertionError(f"{code!r} collides with beta bytes")
+        if Direction.COMMAND in dirs and (code in COMMAND_ALPHA or code in COMMAND_FORCE):
+            raise AssertionError(f"{code!r} collides with command payload bytes")
+        if not 0 <= code <= 255:
+            raise AssertionError(f"{code!r} is not a byte")
+        if code not in STATUS_MEANING:
+            raise AssertionError(f"{code!r} has no meaning")
+
+
+_check_table()

@@ -1,0 +1,43 @@
+"""Code both apps use: the serial link layer and the message endpoint.
+
+``shared.link`` moves bytes (pyserial ports, an in-memory pair, wire-time
+pacing); ``shared.endpoint`` decodes them with the protocol and does the
+start-up handshake; ``shared.link_exerciser`` is the two-process link check
+used by the integration tests, the loopback demo and the link benchmark.
+"""
+
+from .endpoint import Endpoint, EndpointStats, HandshakeTimeout
+from .link import (
+    BITS_PER_BYTE,
+    DEFAULT_BAUD,
+    Link,
+    LinkCounters,
+    LinkError,
+    LinkLost,
+    MemoryLink,
+    PacedLink,
+    PortUnavailable,
+    SerialLink,
+    memory_link_pair,
+    open_link,
+    wire_time_s,
+)
+
+__all__ = [
+    "BITS_PER_BYTE",
+    "DEFAULT_BAUD",
+    "Endpoint",
+    "EndpointStats",
+    "HandshakeTimeout",
+    "Link",
+    "LinkCounters",
+    "LinkError",
+    "LinkLost",
+    "MemoryLink",
+    "PacedLink",
+    "PortUnavailable",
+    "SerialLink",
+    "memory_link_pair",
+    "open_link",
+    "wire_time_s",
+]

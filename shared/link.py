@@ -1,0 +1,341 @@
+"""The serial link: one byte at a time between haptic_pc and vr_pc.
+
+Rules of this module: it moves raw bytes and counts them; it does not know
+what they mean (that is :mod:`protocol`) nor which side it is on. Every
+failure of the port surfaces as one of two exceptions:
+
+* :class:`PortUnavailable` when a port cannot be opened (missing, busy, no
+  permission) — the message names the port and the likely fix;
+* :class:`LinkLost` when an open port goes away (socat killed, cable pulled,
+  EIO) — never a raw ``OSError`` or ``SerialException`` traceback.
+
+Transports: :func:`open_link` takes anything ``serial.serial_for_url``
+takes (a device path such as ``/dev/ttyUSB0`` or ``/dev/pts/5``,
+``socket://host:port``, ``spy:///dev/pts/5?file=log``, ``loop://``).
+:func:`memory_link_pair` is the in-process test double. :class:`PacedLink`
+spends the real wire time per byte, because ptys ignore the baud rate.
+"""
+
+from __future__ import annotations
+
+import abc
+import collections
+import threading
+import time
+from dataclasses import dataclass
+
+__all__ = [
+    "BITS_PER_BYTE",
+    "DEFAULT_BAUD",
+    "Link",
+    "LinkCounters",
+    "LinkError",
+    "LinkLost",
+    "MemoryLink",
+    "PacedLink",
+    "PortUnavailable",
+    "SerialLink",
+    "memory_link_pair",
+    "open_link",
+    "wire_time_s",
+]
+
+#: 9600 baud, 8 data bits, no parity, 1 stop bit: the source's RS-232 setting.
+DEFAULT_BAUD = 9600
+#: One start bit, 8 data bits, one stop bit.
+BITS_PER_BYTE = 10
+
+
+def wire_time_s(baudrate: float, n_bytes: int = 1) -> float:
+    """Seconds ``n_bytes`` take on an 8N1 wire at ``baudrate`` (1.04 ms at 9600)."""
+    if baudrate <= 0:
+        raise ValueError(f"baud rate must be positive, got {baudrate}")
+    return n_bytes * BITS_PER_BYTE / baudrate
+
+
+class LinkError(Exception):
+    """Base class of link failures."""
+
+
+class PortUnavailable(LinkError):
+    """The port could not be opened. The message names the port and a fix."""
+
+
+class LinkLost(LinkError):
+    """An open link went away (peer gone, pty closed, I/O error)."""
+
+
+@dataclass
+class LinkCounters:
+    """Raw byte counters of one end of a link."""
+
+    bytes_sent: int = 0
+    bytes_received: int = 0
+    #: ``time.monotonic()`` of the last byte received, or None.
+    last_receive_s: float | None = None
+
+    def seconds_since_receive(self, now_s: float | None = None) -> float:
+        if self.last_receive_s is None:
+            return float("inf")
+        return (time.monotonic() if now_s is None else now_s) - self.last_receive_s
+
+
+class Link(abc.ABC):
+    """One end of a byte link.
+
+    ``send`` writes one byte; ``receive`` returns the bytes that have arrived
+    (waiting at most ``timeout_s`` for the first one; 0 = do not wait). Both
+    raise :class:`LinkLost` once the link is gone; after ``close`` they raise
+    :class:`LinkLost` too.
+    """
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.counters = LinkCounters()
+        self._closed = False
+
+    def send(self, byte: int) -> None:
+        """Send one byte (an int 0..255)."""
+        if isinstance(byte, bool) or not isinstance(byte, int) or not 0 <= byte <= 255:
+            raise ValueError(f"a byte must be an int in 0..255, got {byte!r}")
+        if self._closed:
+            raise LinkLost(f"{self.name}: link is closed")
+        self._send(bytes((byte,)))
+        self.counters.bytes_sent += 1
+
+    def receive(self, timeout_s: float = 0.0) -> bytes:
+        """All bytes received so far; waits up to ``timeout_s`` for the first."""
+        if self._closed:
+            raise LinkLost(f"{self.name}: link is closed")
+        data = self._receive(timeout_s)
+        if data:
+            self.counters.bytes_received += len(data)
+            self.counters.last_receive_s = time.monotonic()
+        return data
+
+    def close(self) -> None:
+        if not self._closed:
+            self._closed = True
+            self._close()
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    def __enter__(self) -> Link:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return f"<{type(self).__name__} {self.name}>"
+
+    # -- hooks for transports ------------------------------------------------
+
+    @abc.abstractmethod
+    def _send(self, data: bytes) -> None: ...
+
+    @abc.abstractmethod
+    def _receive(self, timeout_s: float) -> bytes: ...
+
+    @abc.abstractmethod
+    def _close(self) -> None: ...
+
+
+# -- pyserial --------------------------------------------------------------
+
+
+class SerialLink(Link):
+    """A link over a pyserial port (device path or URL)."""
+
+    def __init__(self, port: str, baudrate: int = DEFAULT_BAUD) -> None:
+        import serial  # lazy: the protocol and unit tests never need it
+
+        super().__init__(port)
+        self._serial_mod = serial
+        try:
+            self._port = serial.serial_for_url(
+                port,
+                baudrate=baudrate,
+                bytesize=serial.EIGHTBITS,
+                parity=serial.PARITY_NONE,
+                stopbits=serial.STOPBITS_ONE,
+                timeout=0,
+                write_timeout=2.0,
+                exclusive=True if not _is_url(port) else None,
+            )
+        except (serial.SerialException, OSError, ValueError) as exc:
+            raise PortUnavailable(_explain_open_failure(port, exc)) from exc
+        self.baudrate = baudrate
+
+    def _send(self, data: bytes) -> None:
+        try:
+            self._port.write(data)
+        except (self._serial_mod.SerialException, OSError) as exc:
+            raise LinkLost(
+                f"{self.name}: write failed ({exc}); is the peer or socat gone?"
+            ) from exc
+
+    def _receive(self, timeout_s: float) -> bytes:
+        try:
+            waiting = self._port.in_waiting
+            if waiting:
+                return self._port.read(waiting)
+            if timeout_s <= 0:
+                return b""
+            self._port.timeout = timeout_s
+            try:
+                first = self._port.read(1)
+            finally:
+                self._port.timeout = 0
+            if not first:
+                return b""
+            more = self._port.in_waiting
+            return first + (self._port.read(more) if more else b"")
+        except (self._serial_mod.SerialException, OSError, TypeError) as exc:
+            # pyserial raises SerialException("device reports readiness to read
+            # but returned no data") when the pty's other side is gone; on some
+            # versions a closed fd surfaces as TypeError inside select().
+            raise LinkLost(f"{self.name}: read failed ({exc}); is the peer or socat gone?") from exc
+
+    def _close(self) -> None:
+        try:
+            self._port.close()
+        except Exception:  # noqa: BLE001 - closing a dead port must not raise
+            pass
+
+
+def _is_url(port: str) -> bool:
+    return "://" in port
+
+
+def _explain_open_failure(port: str, exc: BaseException) -> str:
+    text = str(exc)
+    if "No such file" in text or "could not open port" in text and "2]" in text:
+        hint = (
+            "the port does not exist. For a virtual pair start "
+            "`tools/socat_pair.sh A B` and pass one of the printed paths; for a "
+            "USB adapter check `ls /dev/ttyUSB* /dev/ttyS*`"
+        )
+    elif "busy" in text.lower() or "exclusive" in text.lower() or "Resource temporarily" in text:
+        hint = "the port is busy: another program has it open (close it, or check `fuser PORT`)"
+    elif "Permission denied" in text:
+        hint = "permission denied: run as root or add your user to the `dialout` group"
+    elif _is_url(port):
+        hint = "check the URL scheme (pyserial knows loop://, socket://, spy://, rfc2217://)"
+    else:
+        hint = "check the path and that nothing else holds the port"
+    return f"cannot open serial port {port!r}: {hint} ({text})"
+
+
+def open_link(port: str, baudrate: int = DEFAULT_BAUD, *, pace: bool = False) -> Link:
+    """Open ``port`` (device path or pyserial URL) at ``baudrate``, 8N1.
+
+    With ``pace=True`` the link spends the real wire time per byte (see
+    :class:`PacedLink`); ptys and sockets otherwise move bytes as fast as the
+    OS does, whatever the baud rate.
+    """
+    link: Link = SerialLink(port, baudrate)
+    return PacedLink(link, baudrate) if pace else link
+
+
+# -- in-memory pair (the unit-test double) ---------------------------------
+
+
+class _Pipe:
+    def __init__(self) -> None:
+        self.queue: collections.deque[int] = collections.deque()
+        self.cond = threading.Condition()
+        self.closed = False
+
+
+class MemoryLink(Link):
+    """One end of an in-process link pair.
+
+    What it does not model: wire time (bytes arrive instantly), the baud
+    rate, the input flush pyserial does on ``open()``, and electrical noise.
+    Use :class:`PacedLink` around it for wire time, and socat ptys for real
+    OS behaviour.
+    """
+
+    def __init__(self, name: str, tx: _Pipe, rx: _Pipe) -> None:
+        super().__init__(name)
+        self._tx = tx
+        self._rx = rx
+
+    def _send(self, data: bytes) -> None:
+        with self._tx.cond:
+            if self._tx.closed:
+                raise LinkLost(f"{self.name}: peer closed")
+            self._tx.queue.extend(data)
+            self._tx.cond.notify_all()
+
+    def _receive(self, timeout_s: float) -> bytes:
+        with self._rx.cond:
+            if not self._rx.queue and timeout_s > 0 and not self._rx.closed:
+                self._rx.cond.wait_for(lambda: self._rx.queue or self._rx.closed, timeout_s)
+            if self._rx.queue:
+                data = bytes(self._rx.queue)
+                self._rx.queue.clear()
+                return data
+            if self._rx.closed:
+                raise LinkLost(f"{self.name}: peer closed")
+            return b""
+
+    def _close(self) -> None:
+        for pipe in (self._tx, self._rx):
+            with pipe.cond:
+                pipe.closed = True
+                pipe.cond.notify_all()
+
+
+def memory_link_pair(names: tuple[str, str] = ("mem-a", "mem-b")) -> tuple[MemoryLink, MemoryLink]:
+    """Two connected in-memory links: what one sends, the other receives."""
+    ab, ba = _Pipe(), _Pipe()
+    return MemoryLink(names[0], ab, ba), MemoryLink(names[1], ba, ab)
+
+
+# -- wire-time pacing ------------------------------------------------------
+
+
+class PacedLink(Link):
+    """Wraps a link so each byte spends its real wire time (10 bits / baud).
+
+    A byte handed to ``send`` is written to the inner link when it would have
+    finished crossing an 8N1 wire that was idle or busy with the previous
+    byte: back-to-back sends are spaced by 1.04 ms at 9600 baud, and ``send``
+    blocks for that time (a UART with a one-byte buffer). Receiving is not
+    delayed again (the sender already paid). Waiting is ``time.sleep`` for
+    the bulk and a short spin for the last 0.2 ms.
+    """
+
+    def __init__(self, inner: Link, baudrate: float = DEFAULT_BAUD) -> None:
+        super().__init__(f"paced({inner.name}@{baudrate:g})")
+        self.inner = inner
+        self.baudrate = baudrate
+        self.byte_time_s = wire_time_s(baudrate)
+        self._wire_free_s = 0.0
+
+    def _send(self, data: bytes) -> None:
+        now = time.perf_counter()
+        done = max(now, self._wire_free_s) + self.byte_time_s * len(data)
+        _sleep_until(done)
+        for b in data:
+            self.inner.send(b)
+        self._wire_free_s = done
+
+    def _receive(self, timeout_s: float) -> bytes:
+        return self.inner.receive(timeout_s)
+
+    def _close(self) -> None:
+        self.inner.close()
+
+
+def _sleep_until(deadline_s: float, spin_s: float = 2e-4) -> None:
+    while True:
+        left = deadline_s - time.perf_counter()
+        if left <= 0:
+            return
+        if left > spin_s:
+            time.sleep(left - spin_s)
