@@ -1,0 +1,31 @@
+"""vr_pc: the display machine (DESIGN §6).
+
+Receives the finger bend beta from haptic_pc one byte at a time, answers each
+with a pre-contact distance or a contact force (:mod:`vr_pc.contact_model`),
+and shows the virtual finger and surface.
+
+Modules: :mod:`~vr_pc.contact_model` (pure physics and coding),
+:mod:`~vr_pc.scene` (pure geometry and readouts), :mod:`~vr_pc.menu` (the
+terminal menu and scene files), :mod:`~vr_pc.responder` (the serial thread),
+:mod:`~vr_pc.view` (the only module that imports pyglet) and
+:mod:`~vr_pc.cli` (``vr-pc``). Importing this package never imports pyglet
+or opens a port.
+"""
+
+from .contact_model import (
+    CODINGS,
+    ContactModel,
+    ContactParams,
+    ContactState,
+    Surface,
+    velocity_step_m_per_s,
+)
+
+__all__ = [
+    "CODINGS",
+    "ContactModel",
+    "ContactParams",
+    "ContactState",
+    "Surface",
+    "velocity_step_m_per_s",
+]

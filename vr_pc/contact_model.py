@@ -1,0 +1,323 @@
+"""The virtual surface's contact model: received beta in, command byte out.
+
+Rules of this module: pure. No pyglet, no serial port, no clock of its own
+(arrival times are passed in), no numpy. It is the one place where vr_pc turns
+a finger angle into what the haptic side is told; the responder thread, the
+renderer and haptic_pc's tests all call it.
+
+Frame (DESIGN §2): beta and the surface position ``s`` are degrees, 0 = finger
+fully extended, 180 = fully retracted; the finger is in contact when
+``beta > s``. Physics is SI at the fingertip: an angle ``x_deg`` is the
+fingertip travel ``x_m = r * radians(x_deg)`` with ``r`` the knuckle-to-
+fingertip length.
+
+* Pre-contact distance: ``alpha = s - beta`` (deg), capped at ``alpha_max``;
+  negative once the finger has penetrated.
+* Contact force: ``F = K x + B x'`` with ``x = r * radians(beta - s)`` (m) for
+  ``beta > s`` (else no force), clamped to ``0..F_max`` and sent as a percent
+  of ``F_max``.
+* Which code goes on the wire is :func:`protocol.command_for_contact`'s rule:
+  alpha while the finger is at least 1 deg from the surface, the force code
+  closer than that (0 % until it penetrates).
+* DECAFF-B coding (``coding="decaff-b"``) replaces the alpha code by a binary
+  zone code: ``ZONE_OCCUPIED`` while the surface is within ``zone_depth_deg``
+  ahead of the finger (and the force code is not yet due), ``ZONE_EMPTY``
+  otherwise. Force codes in contact are the same as DECAFF-A's.
+
+The velocity estimate, and what it costs
+----------------------------------------
+
+``x'`` is a backward difference of the two most recent received betas over
+their arrival times: ``v = r * radians(beta_k - beta_{k-1}) / (t_k - t_{k-1})``.
+Betas are whole degrees, so the estimate is quantised in steps of
+``r * radians(1) * S`` for an exchange rate ``S``: at S = 29 Hz and r = 0.08 m
+one degree per exchange is 0.0405 m/s, and at B = 650 N·s/m that one step
+alone is 26 N — 2.6 times F_max, i.e. saturated. At S = 11 Hz the same step is
+0.0154 m/s (10 N at B = 650). The *effective* damping of the displayed surface
+therefore depends on the exchange rate (as the source notes), and a slowly
+pressing finger sees either no damping (beta unchanged between exchanges) or
+a saturating kick (beta moved by one degree). This model does not smooth that
+away: :class:`ContactState` reports the spring and damping terms separately
+(``spring_force_n``, ``damping_force_n``) and whether the sum saturated, and
+:func:`velocity_step_m_per_s` gives the quantum for any exchange rate.
+
+Edge cases of the estimate: the first beta after construction, :meth:`reset`
+or a ``STOP`` has velocity 0; a beta whose arrival time is not later than the
+reference one (two bytes read in the same chunk) keeps the previous velocity
+and the older reference, so the next estimate spans both steps and no motion
+is lost.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import protocol
+from protocol import FingerAngle, Force, Invalid, PreContact, Status, StatusCode
+
+__all__ = [
+    "CODINGS",
+    "ContactModel",
+    "ContactParams",
+    "ContactState",
+    "Surface",
+    "velocity_step_m_per_s",
+]
+
+#: The two pre-contact codings: analog alpha (DECAFF-A) or binary zone (DECAFF-B).
+CODINGS = ("decaff-a", "decaff-b")
+
+#: Limits the menu, the CLI and the scene file all check against.
+SURFACE_MIN_DEG = 0.0
+SURFACE_MAX_DEG = float(protocol.BETA_MAX_DEG)
+
+#: haptic_pc's controller-mode reports, as the display names them.
+MODE_NAMES = {
+    StatusCode.MODE_FREE: "free",
+    StatusCode.MODE_HOLD: "hold",
+    StatusCode.MODE_FORCE: "force",
+    StatusCode.MODE_SAFE: "safe",
+}
+
+
+def _real(name: str, value: object, lo: float, hi: float = math.inf) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    x = float(value)
+    if not math.isfinite(x) or not lo <= x <= hi:
+        span = f"{lo:g}..{hi:g}" if math.isfinite(hi) else f">= {lo:g}"
+        raise ValueError(f"{name} must be a finite number {span}, got {value!r}")
+    return x
+
+
+@dataclass(frozen=True, slots=True)
+class Surface:
+    """The virtual surface the user placed.
+
+    Attributes:
+        position_deg: where it stands in the finger's frame, 0..180 deg
+            (0 = at the fully extended finger, 90 = half-way).
+        stiffness_n_per_m: K at the fingertip, N/m, >= 0.
+        damping_n_s_per_m: B at the fingertip, N·s/m, >= 0.
+    """
+
+    position_deg: float
+    stiffness_n_per_m: float
+    damping_n_s_per_m: float
+
+    def __post_init__(self) -> None:
+        _real("surface position (deg)", self.position_deg, SURFACE_MIN_DEG, SURFACE_MAX_DEG)
+        _real("stiffness K (N/m)", self.stiffness_n_per_m, 0.0)
+        _real("damping B (N·s/m)", self.damping_n_s_per_m, 0.0)
+
+
+@dataclass(frozen=True, slots=True)
+class ContactParams:
+    """Device and coding parameters of the contact model.
+
+    Attributes:
+        f_max_n: the device's maximum fingertip force (100 % on the wire), N.
+        fingertip_length_m: knuckle-to-fingertip length r, m.
+        alpha_max_deg: largest pre-contact distance sent (1..50 deg; 50 = the
+            wire's "nothing in range").
+        zone_depth_deg: DECAFF-B bounding-zone depth ahead of the finger, deg
+            (the source's alpha_star for DECAFF-B, 10 deg in its example).
+        coding: ``"decaff-a"`` (alpha codes) or ``"decaff-b"`` (zone codes).
+    """
+
+    f_max_n: float = 10.0
+    fingertip_length_m: float = 0.08
+    alpha_max_deg: int = protocol.ALPHA_MAX_DEG
+    zone_depth_deg: float = 10.0
+    coding: str = "decaff-a"
+
+    def __post_init__(self) -> None:
+        if _real("F_max (N)", self.f_max_n, 0.0) <= 0:
+            raise ValueError(f"F_max (N) must be > 0, got {self.f_max_n!r}")
+        if _real("fingertip length (m)", self.fingertip_length_m, 0.0) <= 0:
+            raise ValueError(f"fingertip length (m) must be > 0, got {self.fingertip_length_m!r}")
+        a = self.alpha_max_deg
+        if isinstance(a, bool) or not isinstance(a, int) or not 1 <= a <= protocol.ALPHA_MAX_DEG:
+            raise ValueError(
+                f"alpha_max (deg) must be a whole number 1..{protocol.ALPHA_MAX_DEG}, got {a!r}"
+            )
+        _real("zone depth (deg)", self.zone_depth_deg, 0.0, SURFACE_MAX_DEG)
+        if self.coding not in CODINGS:
+            raise ValueError(f"coding must be one of {', '.join(CODINGS)}, got {self.coding!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class ContactState:
+    """Everything the model worked out for one received beta.
+
+    Attributes:
+        beta_deg: the received finger bend, whole degrees.
+        t_s: its arrival time, s (the caller's clock).
+        alpha_deg: ``s - beta`` capped at ``alpha_max`` (negative when penetrated).
+        penetration_deg: ``max(0, beta - s)``, deg.
+        penetration_m: the same at the fingertip, m.
+        velocity_m_per_s: backward-difference fingertip velocity from the
+            received betas (flexion positive), m/s.
+        spring_force_n: ``K x``, N (0 out of contact).
+        damping_force_n: ``B x'``, N (0 out of contact; may be negative).
+        force_n: ``K x + B x'`` clamped to ``0..F_max``, N.
+        force_percent: ``force_n`` as a percent of F_max (unrounded).
+        saturated: the unclamped force exceeded F_max.
+        command: the message sent back (``PreContact``, ``Force`` or a zone ``Status``).
+        reply_byte: ``command`` encoded.
+    """
+
+    beta_deg: int
+    t_s: float
+    alpha_deg: float
+    penetration_deg: float
+    penetration_m: float
+    velocity_m_per_s: float
+    spring_force_n: float
+    damping_force_n: float
+    force_n: float
+    force_percent: float
+    saturated: bool
+    command: PreContact | Force | Status
+    reply_byte: int
+
+    @property
+    def in_contact(self) -> bool:
+        """The finger has penetrated the surface (beta > s)."""
+        return self.penetration_deg > 0
+
+
+def velocity_step_m_per_s(exchange_hz: float, fingertip_length_m: float = 0.08) -> float:
+    """The velocity estimate's quantum: one whole degree per exchange, m/s.
+
+    0.0405 m/s at 29 Hz and r = 0.08 m; multiply by B for the damping force
+    one degree of motion between two exchanges produces (26 N at B = 650).
+    """
+    return fingertip_length_m * math.radians(1.0) * exchange_hz
+
+
+class ContactModel:
+    """Turns each received beta into the reply byte, remembering the last one.
+
+    ``surface`` may be replaced at any time (the window's keys do it); the
+    next beta uses the new one. Not thread-safe beyond that: one thread (the
+    responder) calls :meth:`update` / :meth:`respond`.
+    """
+
+    def __init__(self, surface: Surface, params: ContactParams | None = None) -> None:
+        self.surface = surface
+        self.params = params if params is not None else ContactParams()
+        #: The last state computed, or None before the first beta.
+        self.last: ContactState | None = None
+        #: haptic_pc's last reported controller mode (``"free"``, ...), or None.
+        self.haptic_mode: str | None = None
+        #: Report bytes :meth:`respond` refused (not valid haptic_pc -> vr_pc).
+        self.invalid_bytes = 0
+        self._ref: tuple[int, float] | None = None  # (beta, t) the velocity differences from
+        self._velocity = 0.0
+
+    def reset(self) -> None:
+        """Forget the velocity history (the next beta has velocity 0)."""
+        self._ref = None
+        self._velocity = 0.0
+
+    # -- the model -----------------------------------------------------------
+
+    def _estimate_velocity(self, beta_deg: int, t_s: float) -> float:
+        r = self.params.fingertip_length_m
+        if self._ref is None:
+            self._ref = (beta_deg, t_s)
+            self._velocity = 0.0
+        else:
+            ref_beta, ref_t = self._ref
+            dt = t_s - ref_t
+            if dt > 0:
+                self._velocity = r * math.radians(beta_deg - ref_beta) / dt
+                self._ref = (beta_deg, t_s)
+            # dt <= 0: same read chunk; keep the old reference and velocity.
+        return self._velocity
+
+    def update(self, beta_deg: int, t_s: float) -> ContactState:
+        """The contact state for finger angle ``beta_deg`` (whole deg) arriving at ``t_s`` (s)."""
+        if isinstance(beta_deg, bool) or not isinstance(beta_deg, int):
+            raise ValueError(f"beta_deg must be a whole number of degrees, got {beta_deg!r}")
+        if not 0 <= beta_deg <= protocol.BETA_MAX_DEG:
+            raise ValueError(f"beta_deg must be in 0..{protocol.BETA_MAX_DEG}, got {beta_deg}")
+        t = float(t_s)
+        if not math.isfinite(t):
+            raise ValueError(f"t_s must be finite, got {t_s!r}")
+        p, s = self.params, self.surface
+        v = self._estimate_velocity(beta_deg, t)
+
+        alpha = min(s.position_deg - beta_deg, float(p.alpha_max_deg))
+        pen_deg = max(0.0, beta_deg - s.position_deg)
+        pen_m = p.fingertip_length_m * math.radians(pen_deg)
+        if pen_deg > 0:
+            spring = s.stiffness_n_per_m * pen_m
+            damper = s.damping_n_s_per_m * v
+        else:
+            spring = damper = 0.0
+        raw = spring + damper
+        force = min(max(raw, 0.0), p.f_max_n)
+        percent = 100.0 * force / p.f_max_n
+
+        command: PreContact | Force | Status = protocol.command_for_contact(alpha, percent)
+        if p.coding == "decaff-b" and isinstance(command, PreContact):
+            occupied = s.position_deg - beta_deg <= p.zone_depth_deg
+            command = Status(StatusCode.ZONE_OCCUPIED if occupied else StatusCode.ZONE_EMPTY)
+
+        state = ContactState(
+            beta_deg=beta_deg,
+            t_s=t,
+            alpha_deg=alpha,
+            penetration_deg=pen_deg,
+            penetration_m=pen_m,
+            velocity_m_per_s=v,
+            spring_force_n=spring,
+            damping_force_n=damper,
+            force_n=force,
+            force_percent=percent,
+            saturated=raw > p.f_max_n,
+            command=command,
+            reply_byte=protocol.encode_command(command),
+        )
+        self.last = state
+        return state
+
+    # -- the wire ------------------------------------------------------------
+
+    def handle_status(self, code: StatusCode) -> int | None:
+        """Note a status report; the byte to answer with, or None.
+
+        ``HELLO`` -> ``HELLO_ACK``. ``MODE_*`` sets :attr:`haptic_mode`.
+        ``STOP`` forgets the velocity history (the peer stopped on purpose; the
+        next beta must not be differenced across the pause). ``KEEPALIVE``,
+        ``HELLO_ACK`` and others: no reply.
+        """
+        if code is StatusCode.HELLO:
+            return int(StatusCode.HELLO_ACK)
+        if code in MODE_NAMES:
+            self.haptic_mode = MODE_NAMES[code]
+        elif code is StatusCode.STOP:
+            self.reset()
+        return None
+
+    def respond(self, beta_byte: int, t_s: float) -> int | None:
+        """The reply to one received report byte, or None when none is due.
+
+        A beta byte (0..180) gets the contact command. Status bytes are not
+        betas: see :meth:`handle_status` (``HELLO`` is answered with
+        ``HELLO_ACK`` here; a caller whose :class:`~shared.endpoint.Endpoint`
+        already auto-acknowledges must not call this for ``HELLO``). Invalid
+        bytes are counted in :attr:`invalid_bytes` and get no reply; they never
+        change the state.
+        """
+        msg = protocol.decode_report(beta_byte)
+        if isinstance(msg, FingerAngle):
+            return self.update(msg.beta_deg, t_s).reply_byte
+        if isinstance(msg, Status):
+            return self.handle_status(msg.code)
+        assert isinstance(msg, Invalid)
+        self.invalid_bytes += 1
+        return None
