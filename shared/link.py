@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import abc
 import collections
+import select
 import threading
 import time
 from dataclasses import dataclass
@@ -168,6 +169,10 @@ class SerialLink(Link):
         except (serial.SerialException, OSError, ValueError) as exc:
             raise PortUnavailable(_explain_open_failure(port, exc)) from exc
         self.baudrate = baudrate
+        try:
+            self._fd: int | None = self._port.fileno()
+        except Exception:  # noqa: BLE001 - URL transports without a file descriptor
+            self._fd = None
 
     def _send(self, data: bytes) -> None:
         try:
@@ -184,6 +189,16 @@ class SerialLink(Link):
                 return self._port.read(waiting)
             if timeout_s <= 0:
                 return b""
+            if self._fd is not None:
+                # select() on the fd: changing pyserial's timeout would
+                # reconfigure the port (tcsetattr) on every call.
+                ready, _, _ = select.select([self._fd], [], [], timeout_s)
+                if not ready:
+                    return b""
+                waiting = self._port.in_waiting
+                if not waiting:
+                    raise LinkLost(f"{self.name}: port readable but returned no data (peer gone?)")
+                return self._port.read(waiting)
             self._port.timeout = timeout_s
             try:
                 first = self._port.read(1)
@@ -193,10 +208,10 @@ class SerialLink(Link):
                 return b""
             more = self._port.in_waiting
             return first + (self._port.read(more) if more else b"")
-        except (self._serial_mod.SerialException, OSError, TypeError) as exc:
+        except (self._serial_mod.SerialException, OSError, TypeError, ValueError) as exc:
             # pyserial raises SerialException("device reports readiness to read
-            # but returned no data") when the pty's other side is gone; on some
-            # versions a closed fd surfaces as TypeError inside select().
+            # but returned no data") when the pty's other side is gone; a closed
+            # fd surfaces as ValueError/TypeError inside select().
             raise LinkLost(f"{self.name}: read failed ({exc}); is the peer or socat gone?") from exc
 
     def _close(self) -> None:
@@ -229,7 +244,9 @@ def _explain_open_failure(port: str, exc: BaseException) -> str:
     return f"cannot open serial port {port!r}: {hint} ({text})"
 
 
-def open_link(port: str, baudrate: int = DEFAULT_BAUD, *, pace: bool = False) -> Link:
+def open_link(
+    port: str, baudrate: int = DEFAULT_BAUD, *, pace: bool = False, pace_lead_s: float = 0.0
+) -> Link:
     """Open ``port`` (device path or pyserial URL) at ``baudrate``, 8N1.
 
     With ``pace=True`` the link spends the real wire time per byte (see
@@ -237,7 +254,7 @@ def open_link(port: str, baudrate: int = DEFAULT_BAUD, *, pace: bool = False) ->
     OS does, whatever the baud rate.
     """
     link: Link = SerialLink(port, baudrate)
-    return PacedLink(link, baudrate) if pace else link
+    return PacedLink(link, baudrate, pace_lead_s) if pace else link
 
 
 # -- in-memory pair (the unit-test double) ---------------------------------
@@ -306,21 +323,32 @@ class PacedLink(Link):
     finished crossing an 8N1 wire that was idle or busy with the previous
     byte: back-to-back sends are spaced by 1.04 ms at 9600 baud, and ``send``
     blocks for that time (a UART with a one-byte buffer). Receiving is not
-    delayed again (the sender already paid). Waiting is ``time.sleep`` for
-    the bulk and a short spin for the last 0.2 ms.
+    delayed again (the sender already paid).
+
+    ``lead_s`` compensates a medium that has latency of its own: a socat pty
+    hop takes about 0.07 ms (two process wake-ups), which a real wire does
+    not add on top of its bit time. With ``lead_s`` set to the medium's
+    measured one-way transit, the byte is written that much before the end
+    of its wire time, so it *arrives* when the real wire would deliver it.
+    The default 0 never delivers early. Waiting is ``time.sleep`` for
+    the bulk and a short spin for the last 0.5 ms (sleep overshoots by
+    50-100 us here).
     """
 
-    def __init__(self, inner: Link, baudrate: float = DEFAULT_BAUD) -> None:
+    def __init__(self, inner: Link, baudrate: float = DEFAULT_BAUD, lead_s: float = 0.0) -> None:
         super().__init__(f"paced({inner.name}@{baudrate:g})")
         self.inner = inner
         self.baudrate = baudrate
         self.byte_time_s = wire_time_s(baudrate)
+        if not 0.0 <= lead_s < self.byte_time_s:
+            raise ValueError(f"lead_s must be in [0, {self.byte_time_s:g}) s, got {lead_s!r}")
+        self.lead_s = lead_s
         self._wire_free_s = 0.0
 
     def _send(self, data: bytes) -> None:
         now = time.perf_counter()
         done = max(now, self._wire_free_s) + self.byte_time_s * len(data)
-        _sleep_until(done)
+        _sleep_until(done - self.lead_s)
         for b in data:
             self.inner.send(b)
         self._wire_free_s = done
@@ -332,7 +360,7 @@ class PacedLink(Link):
         self.inner.close()
 
 
-def _sleep_until(deadline_s: float, spin_s: float = 2e-4) -> None:
+def _sleep_until(deadline_s: float, spin_s: float = 5e-4) -> None:
     while True:
         left = deadline_s - time.perf_counter()
         if left <= 0:

@@ -1,0 +1,1 @@
+"""``./run demo``: the system over a virtual serial pair (see ``demo.__main__``)."""

@@ -1,0 +1,208 @@
+"""The link layer: in-memory pair, pacing, endpoint counters, handshake, real ports."""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+
+import pytest
+
+import protocol
+from protocol import FingerAngle, PreContact, Status, StatusCode
+from shared import (
+    Endpoint,
+    HandshakeTimeout,
+    LinkLost,
+    PacedLink,
+    PortUnavailable,
+    memory_link_pair,
+    open_link,
+    wire_time_s,
+)
+
+
+def test_memory_pair_moves_bytes_both_ways_in_order() -> None:
+    a, b = memory_link_pair()
+    for x in range(256):
+        a.send(x)
+    b.send(7)
+    assert b.receive() == bytes(range(256))
+    assert a.receive() == b"\x07"
+    assert a.counters.bytes_sent == 256 and b.counters.bytes_received == 256
+    assert b.receive() == b""
+
+
+@pytest.mark.parametrize("bad", [-1, 256, 1.0, "a", None, True])
+def test_send_rejects_non_bytes(bad) -> None:
+    a, _ = memory_link_pair()
+    with pytest.raises(ValueError):
+        a.send(bad)
+    assert a.counters.bytes_sent == 0
+
+
+def test_receive_waits_for_the_first_byte() -> None:
+    a, b = memory_link_pair()
+    threading.Timer(0.05, lambda: a.send(9)).start()
+    assert b.receive(timeout_s=5.0) == b"\x09"
+
+
+def test_closed_peer_is_link_lost_not_a_traceback() -> None:
+    a, b = memory_link_pair()
+    b.close()
+    with pytest.raises(LinkLost):
+        a.send(1)
+    with pytest.raises(LinkLost):
+        a.receive()
+    with pytest.raises(LinkLost):
+        b.receive()
+
+
+def test_wire_time() -> None:
+    assert wire_time_s(9600) == pytest.approx(1.0417e-3, rel=1e-4)
+    assert wire_time_s(115200, 2) == pytest.approx(2 * 10 / 115200)
+    with pytest.raises(ValueError):
+        wire_time_s(0)
+
+
+def test_paced_link_spends_at_least_the_wire_time() -> None:
+    a, b = memory_link_pair()
+    paced = PacedLink(a, 9600)
+    t0 = time.perf_counter()
+    for x in range(40):
+        paced.send(x)
+    elapsed = time.perf_counter() - t0
+    assert elapsed >= 40 * 10 / 9600  # a lower bound is physics, not a timing guess
+    assert b.receive() == bytes(range(40))
+    assert paced.counters.bytes_sent == 40
+
+
+def test_endpoint_counts_and_drops_invalid_bytes() -> None:
+    a, b = memory_link_pair()
+    ep = Endpoint(b, protocol.decode_report, auto_ack=False)
+    for x in (60, 181, 255, 61, 224, int(StatusCode.MODE_HOLD)):
+        a.send(x)
+    msgs = ep.poll()
+    assert msgs == [FingerAngle(60), FingerAngle(61), Status(StatusCode.MODE_HOLD)]
+    assert ep.stats.invalid == 3
+    assert dict(ep.stats.invalid_by_byte) == {181: 1, 255: 1, 224: 1}
+    assert ep.stats.valid == 3 and ep.stats.received == 6
+
+
+def test_endpoint_every_invalid_byte_counted_never_returned() -> None:
+    a, b = memory_link_pair()
+    ep = Endpoint(b, protocol.decode_command)
+    invalid = [x for x in range(256) if isinstance(protocol.decode_command(x), protocol.Invalid)]
+    for x in invalid:
+        a.send(x)
+    assert ep.poll() == []
+    assert ep.stats.invalid == len(invalid) and ep.stats.last_valid_s is None
+    assert ep.seconds_since_valid() == float("inf")
+
+
+def test_seconds_since_valid_uses_the_clock() -> None:
+    now = [100.0]
+    a, b = memory_link_pair()
+    ep = Endpoint(b, protocol.decode_command, clock=lambda: now[0])
+    a.send(10)
+    ep.poll()
+    now[0] = 100.25
+    assert ep.seconds_since_valid() == pytest.approx(0.25)
+
+
+def test_handshake_survives_lost_hellos_and_answers_later_hellos() -> None:
+    a, b = memory_link_pair()
+    initiator = Endpoint(a, protocol.decode_command)
+    responder = Endpoint(b, protocol.decode_report)
+    # the first hellos are "lost": the responder only starts reading later
+    t = threading.Thread(target=lambda: (time.sleep(0.12), responder.await_handshake(5)))
+    t.start()
+    initiator.initiate_handshake(timeout_s=5, interval_s=0.02)
+    t.join()
+    assert initiator.handshaken and responder.handshaken
+    assert initiator.stats.acks_received >= 1
+    # a restarted initiator can handshake again at any time
+    a.send(int(StatusCode.HELLO))
+    responder.poll()
+    assert initiator.poll(1.0) == [Status(StatusCode.HELLO_ACK)]
+    # payload still flows
+    a.send(44)
+    b.send(protocol.encode_command(PreContact(16)))
+    assert responder.poll(1.0) == [FingerAngle(44)]
+    assert initiator.poll(1.0) == [PreContact(16)]
+
+
+def test_handshake_times_out_with_a_clear_message() -> None:
+    a, _b = memory_link_pair()
+    with pytest.raises(HandshakeTimeout, match="peer program"):
+        Endpoint(a, protocol.decode_command).initiate_handshake(timeout_s=0.1, interval_s=0.02)
+
+
+# -- real ports ---------------------------------------------------------------
+
+
+def test_missing_port_names_the_port_and_a_fix(tmp_path) -> None:
+    port = str(tmp_path / "no-such-tty")
+    with pytest.raises(PortUnavailable) as err:
+        open_link(port)
+    assert port in str(err.value) and "socat_pair.sh" in str(err.value)
+
+
+def test_bad_url_scheme_is_port_unavailable() -> None:
+    with pytest.raises(PortUnavailable, match="nosuch://x"):
+        open_link("nosuch://x")
+
+
+@pytest.mark.integration
+def test_busy_port_is_refused(socat_pair) -> None:
+    a, _ = socat_pair
+    with open_link(a):
+        with pytest.raises(PortUnavailable, match="busy"):
+            open_link(a)
+
+
+@pytest.mark.integration
+def test_pty_pair_moves_bytes(socat_pair) -> None:
+    a, b = socat_pair
+    with open_link(a) as la, open_link(b) as lb:
+        for x in range(256):
+            la.send(x)
+        got = b""
+        deadline = time.monotonic() + 5
+        while len(got) < 256 and time.monotonic() < deadline:
+            got += lb.receive(0.5)
+        assert got == bytes(range(256))
+
+
+@pytest.mark.integration
+def test_socat_killed_is_link_lost(socat_pair, tmp_path) -> None:
+    a, b = socat_pair
+    la, lb = open_link(a), open_link(b)
+    try:
+        socat_pids = [
+            int(p)
+            for p in os.listdir("/proc")
+            if p.isdigit()
+            and _cmdline(int(p)).startswith("socat")
+            and str(tmp_path) in _cmdline(int(p))
+        ]
+        assert socat_pids
+        for pid in socat_pids:
+            os.kill(pid, signal.SIGKILL)
+        with pytest.raises(LinkLost):
+            deadline = time.monotonic() + 5
+            while time.monotonic() < deadline:
+                la.receive(0.2)
+                la.send(1)
+    finally:
+        la.close()
+        lb.close()
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            return f.read().replace(b"\0", b" ").decode()
+    except OSError:
+        return ""
