@@ -1,0 +1,211 @@
+"""Exact stepping of a linear system with a held input (zero-order hold).
+
+Rules of this module: everything linear lives here, nothing here knows what
+a finger is. A :class:`LinearMode` is ``s' = A s + B u`` with ``u`` constant
+over a segment, a stored-energy matrix ``P`` (``E = s^T P s / 2``) and a
+dissipation matrix ``Q`` (power dissipated ``= s^T Q s``). For a segment of
+length ``h`` it provides, exactly up to rounding:
+
+* the state at the end, ``s1 = Phi(h) s0 + Gamma(h) u`` (one matrix
+  exponential of the augmented matrix ``[[A, B], [0, 0]]``);
+* the energy dissipated over the segment, ``z0^T W(h) z0`` with
+  ``z = [s; u]`` (Van Loan's block-exponential integral).
+
+The matrices for a step size are computed once and compiled into a plain
+Python function of floats (unrolled, exact zeros skipped): on 6 states that
+is several times faster than numpy on tiny arrays (PLATFORM.md, Numerics).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+import scipy.linalg
+
+__all__ = ["LinearMode", "compile_affine", "compile_quadratic", "discretise"]
+
+StepFn = Callable[[Sequence[float], Sequence[float]], tuple]
+
+
+def discretise(a: np.ndarray, b: np.ndarray, h_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(Phi, Gamma)`` of ``s' = A s + B u`` over ``h_s`` with ``u`` held."""
+    n, m = b.shape
+    aug = np.zeros((n + m, n + m))
+    aug[:n, :n] = a
+    aug[:n, n:] = b
+    e = scipy.linalg.expm(aug * h_s)
+    # Impose the structural zeros exactly: an entry can be non-zero only if
+    # its column reaches its row in the graph of the augmented matrix (the
+    # Pade solve may leave 1e-17 crumbs that drift a fixed drum over time).
+    reach = (aug != 0.0) | np.eye(n + m, dtype=bool)
+    for _ in range(max(1, int(np.ceil(np.log2(n + m))) + 1)):
+        reach = reach | ((reach.astype(np.int64) @ reach.astype(np.int64)) > 0)
+    e = np.where(reach, e, 0.0)
+    for i in range(n):
+        if not aug[i].any():
+            e[i, :] = 0.0
+            e[i, i] = 1.0
+    return e[:n, :n].copy(), e[:n, n:].copy()
+
+
+def dissipation_gramian(a: np.ndarray, b: np.ndarray, q: np.ndarray, h_s: float) -> np.ndarray:
+    """``W`` with ``integral_0^h s(t)^T Q s(t) dt = z0^T W z0``, ``z0 = [s0; u]``."""
+    n, m = b.shape
+    k = n + m
+    mz = np.zeros((k, k))
+    mz[:n, :n] = a
+    mz[:n, n:] = b
+    qz = np.zeros((k, k))
+    qz[:n, :n] = q
+    big = np.zeros((2 * k, 2 * k))
+    big[:k, :k] = -mz.T
+    big[:k, k:] = qz
+    big[k:, k:] = mz
+    e = scipy.linalg.expm(big * h_s)
+    w = e[k:, k:].T @ e[:k, k:]
+    return 0.5 * (w + w.T)
+
+
+def _term(coef: float, var: str) -> str | None:
+    if coef == 0.0:
+        return None
+    if coef == 1.0:
+        return var
+    return f"{coef!r}*{var}"
+
+
+def compile_affine(phi: np.ndarray, gamma: np.ndarray) -> StepFn:
+    """A function ``(s, u) -> tuple`` computing ``phi @ s + gamma @ u`` in floats."""
+    n, m = gamma.shape
+    xs = [f"x{j}" for j in range(n)]
+    us = [f"u{j}" for j in range(m)]
+    rows = []
+    for i in range(n):
+        terms = [_term(float(phi[i, j]), xs[j]) for j in range(n)]
+        terms += [_term(float(gamma[i, j]), us[j]) for j in range(m)]
+        kept = [t for t in terms if t is not None]
+        rows.append(" + ".join(kept) if kept else "0.0")
+    src = (
+        "def step(s, u):\n"
+        f"    {', '.join(xs)}, = s\n"
+        f"    {', '.join(us)}, = u\n"
+        f"    return ({', '.join(rows)},)\n"
+    )
+    namespace: dict = {}
+    exec(compile(src, "<exact-step>", "exec"), namespace)  # noqa: S102 - generated arithmetic
+    return namespace["step"]
+
+
+def compile_quadratic(mat: np.ndarray, scale: float = 1.0) -> Callable[[Sequence[float]], float]:
+    """A function ``z -> scale * z^T mat z`` (mat symmetric), unrolled in floats."""
+    k = mat.shape[0]
+    zs = [f"z{j}" for j in range(k)]
+    terms = []
+    for i in range(k):
+        if mat[i, i] != 0.0:
+            terms.append(f"{scale * float(mat[i, i])!r}*z{i}*z{i}")
+        for j in range(i + 1, k):
+            if mat[i, j] != 0.0:
+                terms.append(f"{2.0 * scale * float(mat[i, j])!r}*z{i}*z{j}")
+    src = f"def quad(z):\n    {', '.join(zs)}, = z\n    return {' + '.join(terms) or '0.0'}\n"
+    namespace: dict = {}
+    exec(compile(src, "<quadratic>", "exec"), namespace)  # noqa: S102 - generated arithmetic
+    return namespace["quad"]
+
+
+class LinearMode:
+    """One linear mode of a piecewise-linear system, with cached exact steps.
+
+    ``step(s, u, h)`` is exact for held ``u``; step sizes seen before use a
+    compiled float function, others (lengths cut by events) fall back to a
+    fresh matrix exponential. ``energy(s)`` is the stored energy (J),
+    ``dissipated(s, u, h)`` the energy dissipated over the step (J).
+    """
+
+    #: compiled step sizes kept per mode (grid steps repeat; event cuts do not).
+    MAX_CACHED = 64
+
+    def __init__(
+        self,
+        a: np.ndarray,
+        b: np.ndarray,
+        p: np.ndarray,
+        q: np.ndarray,
+        name: str = "",
+    ) -> None:
+        self.a = np.asarray(a, dtype=float)
+        self.b = np.asarray(b, dtype=float)
+        self.p = np.asarray(p, dtype=float)
+        self.q = np.asarray(q, dtype=float)
+        self.name = name
+        self.n, self.m = self.b.shape
+        self._steps: dict[float, StepFn] = {}
+        self._diss: dict[float, Callable] = {}
+        self._seen: dict[float, int] = {}
+        self.energy = compile_quadratic(self.p, 0.5)
+        eig = np.linalg.eigvals(self.a) if self.n else np.zeros(0)
+        #: fastest oscillation (rad/s): sets how finely events are searched.
+        self.omega_max_rad_s = float(np.max(np.abs(eig.imag))) if eig.size else 0.0
+        finite = eig.real[np.isfinite(eig.real)]
+        self.decay_max_per_s = float(np.max(-finite)) if finite.size else 0.0
+
+    def _compiled(self, h_s: float) -> StepFn | None:
+        fn = self._steps.get(h_s)
+        if fn is not None:
+            return fn
+        seen = self._seen.get(h_s, 0) + 1
+        self._seen[h_s] = seen
+        if seen >= 2 and len(self._steps) < self.MAX_CACHED:
+            phi, gamma = discretise(self.a, self.b, h_s)
+            fn = compile_affine(phi, gamma)
+            self._steps[h_s] = fn
+            return fn
+        if len(self._seen) > 4 * self.MAX_CACHED:
+            self._seen.clear()
+        return None
+
+    def step(self, s: Sequence[float], u: Sequence[float], h_s: float) -> tuple:
+        """State after ``h_s`` seconds with ``u`` held (exact).
+
+        Grid steps differ in their last bits (``k/1000 - (k-1)/1000``); they
+        share one compiled step, keyed and computed at ``h_s`` rounded to
+        1e-15 s (a 1e-15 s timing difference, far below any physics here).
+        """
+        if h_s > 1e-9:
+            h_s = round(h_s, 15)
+        fn = self._compiled(h_s)
+        if fn is not None:
+            return fn(s, u)
+        return self.state_at(s, u, h_s)
+
+    def state_at(self, s: Sequence[float], u: Sequence[float], tau_s: float) -> tuple:
+        """State after ``tau_s`` (any length, uncached matrix exponential)."""
+        if tau_s == 0.0:
+            return tuple(s)
+        phi, gamma = discretise(self.a, self.b, tau_s)
+        return tuple((phi @ np.asarray(s, float) + gamma @ np.asarray(u, float)).tolist())
+
+    def dissipated(self, s: Sequence[float], u: Sequence[float], h_s: float) -> float:
+        """Energy (J) dissipated by the mode's dampers over ``h_s`` from ``s``."""
+        if h_s > 1e-9:
+            h_s = round(h_s, 15)
+        fn = self._diss.get(h_s)
+        if fn is None:
+            w = dissipation_gramian(self.a, self.b, self.q, h_s)
+            fn = compile_quadratic(w)
+            if len(self._diss) < self.MAX_CACHED and self._seen.get(h_s, 0) >= 2:
+                self._diss[h_s] = fn
+        return fn(tuple(s) + tuple(u))
+
+    def derivative(self, s: Sequence[float], u: Sequence[float]) -> np.ndarray:
+        """``A s + B u`` (numpy; for the comparison integrators)."""
+        return self.a @ np.asarray(s, float) + self.b @ np.asarray(u, float)
+
+    def substeps(self, h_s: float) -> int:
+        """How many pieces to cut ``h_s`` into so that each holds at most one
+        extremum of a switching function (one radian of the fastest mode)."""
+        if self.omega_max_rad_s == 0.0:
+            return 1
+        return max(1, math.ceil(h_s * self.omega_max_rad_s))
