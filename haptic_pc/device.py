@@ -185,4 +185,8 @@ class DeviceError(RuntimeError):
     """The hardware (or its simulation) failed; the loop must go safe."""
 
 
-__all__ += ["DeviceError", "safe_command"]
+class EndOfInput(DeviceError):
+    """The backend has no more samples (a replayed log ended): stop cleanly, motor off."""
+
+
+__all__ += ["DeviceError", "EndOfInput", "safe_command"]

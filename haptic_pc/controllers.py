@@ -1,0 +1,520 @@
+"""Control laws: what the drum should do this cycle, from the finger and the last command.
+
+Rules of this module: pure. No clock (time comes in :class:`FingerState`), no
+I/O, no device, no PWM and no safety — those wrap the output in
+:mod:`haptic_pc.core`. Angles are degrees and velocities deg/s (the wire's and
+the source's units); the two baselines that need physics convert to SI at the
+fingertip (``x_m = r * radians(x_deg)``) and back.
+
+Each controller sees two calls:
+
+* :meth:`Controller.on_command` once per valid command received
+  (``PreContact``, ``Force`` or a DECAFF-B zone ``Status``), with the
+  :class:`ExchangeContext` of the exchange it answers — above all the beta the
+  display machine saw when it computed the reply (``beta_sent_deg``), so a
+  latch is placed where the surface really is, whatever the reply's delay;
+* :meth:`Controller.output` once per control cycle, returning a
+  :class:`ControlOutput`: a mode, the drum's target angle and a PWM duty.
+
+Controllers (source eq. numbers):
+
+* :class:`DecaffA` — analog feed-forward, eqs. 3.2–3.6, latch released when
+  alpha grows past alpha_star again.
+* :class:`DecaffB` — binary feed-forward, eqs. 5.1–5.4 and 5.9 (half-sample
+  correction, optional).
+* :class:`Traditional` — the source's §4.2 baseline: drum follows 0–1 deg
+  ahead of the finger, force control in contact.
+* :class:`BrakingPulse` — traditional plus Salcudean & Vlaar's braking pulse
+  (eq. 2.3) on the first contact sample.
+* :class:`PassivityControlled` — traditional plus Hannaford & Ryu's passivity
+  observer / controller (IEEE T-RA 2002).
+"""
+
+from __future__ import annotations
+
+import abc
+import enum
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+from protocol import ALPHA_MAX_DEG, Force, PreContact, Status, StatusCode
+
+__all__ = [
+    "CONTROLLERS",
+    "BrakingPulse",
+    "ControlMode",
+    "ControlOutput",
+    "Controller",
+    "DecaffA",
+    "DecaffB",
+    "ExchangeContext",
+    "FingerState",
+    "PassivityControlled",
+    "Traditional",
+    "make_controller",
+]
+
+
+class ControlMode(enum.Enum):
+    """What the drum is doing (also what the log and the display show)."""
+
+    #: Position control, the drum leads the finger (free approach).
+    FREE = "free"
+    #: Position control, the drum held at a latched position (gamma*).
+    HOLD = "hold"
+    #: PWM force control at a duty.
+    FORCE = "force"
+    #: Safe state; set by :mod:`haptic_pc.safety`, never by a controller.
+    SAFE = "safe"
+
+
+@dataclass(frozen=True, slots=True)
+class FingerState:
+    """The finger this cycle.
+
+    Attributes:
+        t_s: time of the sample, s.
+        beta_deg: finger bend (calibrated), deg, 0..180.
+        beta_dot_deg_s: its rate, deg/s (flexion positive).
+    """
+
+    t_s: float
+    beta_deg: float
+    beta_dot_deg_s: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class ExchangeContext:
+    """What a received command refers to.
+
+    Attributes:
+        beta_sent_deg: the finger bend sent in the exchange this command
+            answers (what the display machine saw), deg.
+        beta_now_deg: the finger bend when the command arrived, deg.
+        beta_dot_deg_s: finger rate when the command arrived, deg/s.
+        exchange_period_s: T, the time between exchanges, s.
+    """
+
+    beta_sent_deg: float
+    beta_now_deg: float
+    beta_dot_deg_s: float
+    exchange_period_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class ControlOutput:
+    """One cycle's control decision.
+
+    Attributes:
+        mode: FREE / HOLD (position control) or FORCE (PWM).
+        drum_target_deg: the drum's position set-point gamma, deg (kept in
+            FORCE mode so a switch back has a defined target).
+        duty: PWM duty Phi in 0..1 (eq. 3.8; 0 unless mode is FORCE).
+    """
+
+    mode: ControlMode
+    drum_target_deg: float
+    duty: float = 0.0
+
+
+class Controller(abc.ABC):
+    """A control law (see the module docstring for the call protocol)."""
+
+    name: ClassVar[str] = "abstract"
+    #: Whether the law needs DECAFF-B's zone codes from the display machine.
+    coding: ClassVar[str] = "decaff-a"
+
+    @abc.abstractmethod
+    def reset(self) -> None:
+        """Forget every latch and the last command (start, or after the safe state)."""
+
+    @abc.abstractmethod
+    def on_command(self, msg: PreContact | Force | Status, ctx: ExchangeContext) -> None:
+        """Take in one valid command."""
+
+    @abc.abstractmethod
+    def output(self, finger: FingerState) -> ControlOutput:
+        """This cycle's mode, drum target and duty."""
+
+    @property
+    def in_contact(self) -> bool:
+        """The latest command says the finger is inside a surface (force code > 0)."""
+        return False
+
+    @property
+    def outside_surfaces(self) -> bool:
+        """The latest command says the finger is clear of every surface.
+
+        True after a pre-contact code (alpha, or a DECAFF-B zone code); False
+        before any command and after a force code. The safe start waits for it.
+        """
+        return False
+
+
+def _check_deg(name: str, value: float, lo: float, hi: float) -> float:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and lo <= value <= hi):
+        raise ValueError(f"{name} must be in {lo:g}..{hi:g} deg, got {value!r}")
+    return float(value)
+
+
+class _LastCommand:
+    """Bookkeeping shared by all laws: the latest command's kind."""
+
+    def __init__(self) -> None:
+        self.force: int | None = None
+        self.precontact_seen = False
+        self.any = False
+
+    def note(self, msg: object) -> None:
+        self.any = True
+        if isinstance(msg, Force):
+            self.force = msg.percent
+            self.precontact_seen = False
+        else:
+            self.force = None
+            self.precontact_seen = True
+
+
+class DecaffA(Controller):
+    """DECAFF-A, analog feed-forward (source eqs. 3.2–3.6).
+
+    * ``alpha > alpha_star``: free approach, ``gamma = beta + alpha`` (eq. 3.2)
+      — the surface position. Beta is the one the display machine saw
+      (``beta_sent_deg``) when ``use_sent_beta`` (default): then gamma is the
+      surface itself, up to the wire's 1-deg rounding, however far the finger
+      moved while the reply was on its way; the source's literal ``beta(t)``
+      is ``use_sent_beta=False``. With nothing in range (``alpha >=
+      alpha_max``) the drum tracks the current beta: ``gamma = beta(t) +
+      alpha_max``.
+    * The first command with ``alpha <= alpha_star`` latches
+      ``gamma* = beta + alpha`` (eq. 3.3); while alpha stays ``<= alpha_star``
+      the drum holds gamma* (eq. 3.4), also in rigid contact ``F >= 100 %``
+      (eq. 3.5) and at ``F = 0 %`` (the last degree before the surface).
+    * ``0 < F < 100``: force control, ``Phi = F / 100`` (eqs. 3.6, 3.8).
+    * When alpha grows past alpha_star again the latch is released (back to
+      eq. 3.2). A force code with no latch (the finger was already inside
+      when the first command came) latches at ``beta_sent``.
+    """
+
+    name = "decaff-a"
+
+    def __init__(
+        self,
+        alpha_star_deg: float = 30.0,
+        alpha_max_deg: float = ALPHA_MAX_DEG,
+        *,
+        use_sent_beta: bool = True,
+    ) -> None:
+        self.alpha_max_deg = _check_deg("alpha_max", alpha_max_deg, 1.0, ALPHA_MAX_DEG)
+        self.alpha_star_deg = _check_deg("alpha_star", alpha_star_deg, 0.0, self.alpha_max_deg)
+        self.use_sent_beta = use_sent_beta
+        self.reset()
+
+    def reset(self) -> None:
+        self.latched_deg: float | None = None
+        self._alpha: float | None = None
+        self._beta_ref = 0.0
+        self._last = _LastCommand()
+
+    @property
+    def in_contact(self) -> bool:
+        return bool(self._last.force)
+
+    @property
+    def outside_surfaces(self) -> bool:
+        return self._last.precontact_seen
+
+    def on_command(self, msg: PreContact | Force | Status, ctx: ExchangeContext) -> None:
+        if isinstance(msg, Status):
+            return  # zone codes mean nothing to DECAFF-A; other codes are not commands
+        beta = ctx.beta_sent_deg if self.use_sent_beta else ctx.beta_now_deg
+        self._last.note(msg)
+        if isinstance(msg, PreContact):
+            a = float(msg.alpha_deg)
+            if a > self.alpha_star_deg:
+                self.latched_deg = None  # eq. 3.2 (and the latch release)
+            elif self.latched_deg is None:
+                self.latched_deg = beta + a  # eq. 3.3: alpha(t) <= a*, alpha(t-1) > a*
+            self._alpha = a
+            self._beta_ref = beta
+        elif isinstance(msg, Force) and self.latched_deg is None:
+            self.latched_deg = beta
+
+    def output(self, finger: FingerState) -> ControlOutput:
+        f = self._last.force
+        if f is not None and 0 < f < 100:
+            target = self.latched_deg if self.latched_deg is not None else finger.beta_deg
+            return ControlOutput(ControlMode.FORCE, target, f / 100.0)
+        if self.latched_deg is not None:
+            return ControlOutput(ControlMode.HOLD, self.latched_deg)
+        a = self._alpha
+        if a is None or a >= self.alpha_max_deg:
+            return ControlOutput(ControlMode.FREE, finger.beta_deg + self.alpha_max_deg)
+        beta = self._beta_ref if self.use_sent_beta else finger.beta_deg
+        return ControlOutput(ControlMode.FREE, beta + a)
+
+
+class DecaffB(Controller):
+    """DECAFF-B, binary feed-forward (source eqs. 5.1–5.4, 5.9).
+
+    * Zone empty: ``gamma = beta + alpha_max`` (eq. 5.1), tracking the
+      current beta.
+    * On entry (empty -> occupied): latch
+      ``gamma* = beta + alpha_star - beta' * T / 2`` (eq. 5.9) with
+      ``half_sample_correction`` (default), else ``beta + alpha_star``
+      (eq. 5.2). ``beta`` is the one the display saw, ``beta'`` the finger
+      rate when the code arrived, ``T`` the exchange period. The finger
+      enters the zone some time in the sample period before the code, so the
+      uncorrected latch is up to ``beta' * T`` too deep (eq. 5.5); the
+      correction centres that error, halving its worst case.
+    * Hold gamma* while the zone stays occupied at 0 % or 100 % force
+      (eq. 5.4); PWM at ``Phi = F / 100`` for ``0 < F < 100`` (eq. 5.3).
+    * An analog alpha code (a DECAFF-A display) counts as occupied when
+      ``alpha <= alpha_star``.
+    """
+
+    name = "decaff-b"
+    coding = "decaff-b"
+
+    def __init__(
+        self,
+        alpha_star_deg: float = 10.0,
+        alpha_max_deg: float = ALPHA_MAX_DEG,
+        *,
+        half_sample_correction: bool = True,
+    ) -> None:
+        self.alpha_max_deg = _check_deg("alpha_max", alpha_max_deg, 1.0, ALPHA_MAX_DEG)
+        self.alpha_star_deg = _check_deg("alpha_star", alpha_star_deg, 0.0, self.alpha_max_deg)
+        self.half_sample_correction = half_sample_correction
+        self.reset()
+
+    def reset(self) -> None:
+        self.latched_deg: float | None = None
+        self.occupied = False
+        self._last = _LastCommand()
+
+    @property
+    def in_contact(self) -> bool:
+        return bool(self._last.force)
+
+    @property
+    def outside_surfaces(self) -> bool:
+        return self._last.precontact_seen
+
+    def _latch(self, ctx: ExchangeContext) -> float:
+        g = ctx.beta_sent_deg + self.alpha_star_deg
+        if self.half_sample_correction:
+            g -= ctx.beta_dot_deg_s * ctx.exchange_period_s / 2.0
+        return g
+
+    def on_command(self, msg: PreContact | Force | Status, ctx: ExchangeContext) -> None:
+        if isinstance(msg, Status):
+            if msg.code is StatusCode.ZONE_EMPTY:
+                occupied = False
+            elif msg.code is StatusCode.ZONE_OCCUPIED:
+                occupied = True
+            else:
+                return
+        elif isinstance(msg, PreContact):
+            occupied = msg.alpha_deg <= self.alpha_star_deg
+        else:
+            self._last.note(msg)
+            self.occupied = True
+            if self.latched_deg is None:
+                self.latched_deg = ctx.beta_sent_deg
+            return
+        self._last.note(msg)
+        if not occupied:
+            self.latched_deg = None
+        elif not self.occupied or self.latched_deg is None:
+            self.latched_deg = self._latch(ctx)
+        self.occupied = occupied
+
+    def output(self, finger: FingerState) -> ControlOutput:
+        if not self.occupied or self.latched_deg is None:
+            return ControlOutput(ControlMode.FREE, finger.beta_deg + self.alpha_max_deg)
+        f = self._last.force
+        if f is not None and 0 < f < 100:
+            return ControlOutput(ControlMode.FORCE, self.latched_deg, f / 100.0)
+        return ControlOutput(ControlMode.HOLD, self.latched_deg)
+
+
+class Traditional(Controller):
+    """The baseline (source §4.2): an actuator coupled to the finger.
+
+    Free motion: position control ``gamma = beta + lead`` (0..1 deg ahead),
+    standing in for the physical coupling. In contact (force code > 0):
+    force control at ``Phi = F / 100``, F computed by the display machine
+    from the penetration. No pre-contact information is used.
+    """
+
+    name = "traditional"
+
+    def __init__(self, lead_deg: float = 0.5) -> None:
+        self.lead_deg = _check_deg("lead", lead_deg, 0.0, 1.0)
+        self.reset()
+
+    def reset(self) -> None:
+        self._last = _LastCommand()
+
+    @property
+    def in_contact(self) -> bool:
+        return bool(self._last.force)
+
+    @property
+    def outside_surfaces(self) -> bool:
+        return self._last.precontact_seen
+
+    def on_command(self, msg: PreContact | Force | Status, ctx: ExchangeContext) -> None:
+        if isinstance(msg, Status) and msg.code not in (
+            StatusCode.ZONE_EMPTY,
+            StatusCode.ZONE_OCCUPIED,
+        ):
+            return
+        self._last.note(msg)
+
+    def output(self, finger: FingerState) -> ControlOutput:
+        target = finger.beta_deg + self.lead_deg
+        f = self._last.force
+        if f:
+            return ControlOutput(ControlMode.FORCE, target, f / 100.0)
+        return ControlOutput(ControlMode.FREE, target)
+
+
+class BrakingPulse(Traditional):
+    """Traditional control plus a braking pulse on wall entry (source eq. 2.3).
+
+    Salcudean & Vlaar's law, in the wall's frame (x > 0 outside):
+    ``f_k = -(k_pulse + k_v / T)(x_{k-1} - x_{k-2})`` on the first sample
+    inside (``x_{k-2} > 0``, ``x_{k-1} <= 0``), the PD wall otherwise. Here
+    the display machine computes the PD wall (F = Kx + Bx'), so this law adds
+    the pulse on the haptic side: on the first force code after a pre-contact
+    code, for one exchange period, the duty is at least
+    ``(k_pulse + k_v / T) * dx / F_max`` where ``dx`` is the fingertip travel
+    between the last two betas sent (m, flexion positive). ``k_v`` defaults
+    to 0 because the display's B already acts; set it to the display's B to
+    reproduce eq. 2.3 literally.
+    """
+
+    name = "braking-pulse"
+
+    def __init__(
+        self,
+        lead_deg: float = 0.5,
+        *,
+        k_pulse_n_per_m: float = 1000.0,
+        k_v_n_s_per_m: float = 0.0,
+        fingertip_length_m: float = 0.08,
+        f_max_n: float = 10.0,
+    ) -> None:
+        if k_pulse_n_per_m < 0 or k_v_n_s_per_m < 0 or fingertip_length_m <= 0 or f_max_n <= 0:
+            raise ValueError("braking pulse gains must be >= 0; r and F_max > 0")
+        self.k_pulse_n_per_m = k_pulse_n_per_m
+        self.k_v_n_s_per_m = k_v_n_s_per_m
+        self.fingertip_length_m = fingertip_length_m
+        self.f_max_n = f_max_n
+        super().__init__(lead_deg)
+
+    def reset(self) -> None:
+        super().reset()
+        self._sent: list[float] = []
+        self.pulse_duty = 0.0
+        self._pulse_until_s: float | None = None
+        self._pulse_pending = False
+        self._period_s = 0.0
+
+    def on_command(self, msg: PreContact | Force | Status, ctx: ExchangeContext) -> None:
+        was_free = not self.in_contact
+        self._sent = (self._sent + [ctx.beta_sent_deg])[-2:]
+        super().on_command(msg, ctx)
+        if isinstance(msg, Force) and msg.percent > 0 and was_free and len(self._sent) == 2:
+            dx_m = self.fingertip_length_m * math.radians(self._sent[1] - self._sent[0])
+            t = max(ctx.exchange_period_s, 1e-9)
+            f_n = (self.k_pulse_n_per_m + self.k_v_n_s_per_m / t) * max(dx_m, 0.0)
+            self.pulse_duty = min(max(f_n / self.f_max_n, 0.0), 1.0)
+            self._pulse_pending = True
+            self._period_s = ctx.exchange_period_s
+        elif not self.in_contact:
+            self.pulse_duty = 0.0
+            self._pulse_until_s = None
+
+    def output(self, finger: FingerState) -> ControlOutput:
+        out = super().output(finger)
+        if self._pulse_pending:
+            self._pulse_pending = False
+            self._pulse_until_s = finger.t_s + self._period_s
+        if self._pulse_until_s is not None:
+            if finger.t_s < self._pulse_until_s and out.mode is ControlMode.FORCE:
+                return ControlOutput(out.mode, out.drum_target_deg, max(out.duty, self.pulse_duty))
+            self._pulse_until_s = None
+        return out
+
+
+class PassivityControlled(Traditional):
+    """Traditional control with Hannaford & Ryu's passivity observer and controller.
+
+    The observer integrates the energy the operator puts into the device's
+    port, ``E += F v dt`` (F = ``duty * F_max`` against flexion, N;
+    v = fingertip velocity, flexion positive, m/s). A passive port keeps
+    ``E >= 0``; the sampled, delayed wall of the traditional method pushes
+    the finger out with more energy than it absorbed (``E < 0``). The
+    controller then lowers the force just enough that ``E`` stays at 0:
+    ``F = min(F, -E / (v dt))`` while ``v < 0`` (the one-port, impedance-type
+    PC with a variable damper, restricted to the push-only drum). ``E`` is
+    reset at the end of each contact, so stored energy from an earlier
+    contact cannot license an active one later.
+    """
+
+    name = "passivity"
+
+    def __init__(
+        self,
+        lead_deg: float = 0.5,
+        *,
+        fingertip_length_m: float = 0.08,
+        f_max_n: float = 10.0,
+    ) -> None:
+        if fingertip_length_m <= 0 or f_max_n <= 0:
+            raise ValueError("r and F_max must be > 0")
+        self.fingertip_length_m = fingertip_length_m
+        self.f_max_n = f_max_n
+        super().__init__(lead_deg)
+
+    def reset(self) -> None:
+        super().reset()
+        self.energy_j = 0.0
+        self.dissipated_j = 0.0
+        self._t_prev: float | None = None
+
+    def output(self, finger: FingerState) -> ControlOutput:
+        out = super().output(finger)
+        dt = 0.0 if self._t_prev is None else max(finger.t_s - self._t_prev, 0.0)
+        self._t_prev = finger.t_s
+        if out.mode is not ControlMode.FORCE:
+            self.energy_j = 0.0
+            return out
+        v = self.fingertip_length_m * math.radians(finger.beta_dot_deg_s)
+        f = out.duty * self.f_max_n
+        if v < 0 and dt > 0 and self.energy_j + f * v * dt < 0:
+            f_ok = max(0.0, -self.energy_j / (v * dt))
+            self.dissipated_j += (f - f_ok) * (-v) * dt
+            f = min(f, f_ok)
+        self.energy_j += f * v * dt
+        return ControlOutput(out.mode, out.drum_target_deg, f / self.f_max_n)
+
+
+CONTROLLERS: dict[str, type[Controller]] = {
+    c.name: c for c in (DecaffA, DecaffB, Traditional, BrakingPulse, PassivityControlled)
+}
+
+
+def make_controller(name: str, **params: object) -> Controller:
+    """A controller by its CLI name with keyword parameters."""
+    try:
+        cls = CONTROLLERS[name]
+    except KeyError:
+        raise ValueError(
+            f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}"
+        ) from None
+    return cls(**params)  # type: ignore[arg-type]

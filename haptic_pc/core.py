@@ -1,0 +1,321 @@
+"""The per-cycle core: one sensor reading and the received commands in, one actuator command out.
+
+Rules of this module: it is pure with respect to the outside world. It knows
+no clock (time is the reading's ``t_s``), no port and no file; the real-time
+loop (:mod:`haptic_pc.loop`) and the lockstep runner
+(:mod:`haptic_pc.lockstep`) both drive the same :class:`HapticCore`, so what a
+test measures in simulated time is what runs against a real port.
+
+One :meth:`HapticCore.cycle`:
+
+1. calibration: finger-pot volts -> beta (eq. 3.1, clamped 0..180 deg), drum
+   pot -> drum angle (the 20-deg map); beta' from a short backward difference;
+2. commands: each valid command received is handed to the controller with
+   the beta that was sent in the exchange it answers; ``STOP`` and silence
+   feed the safety layer;
+3. controller -> safety (kill, foot switch, watchdog, safe start, force
+   clamp) -> PWM (relay on/off this cycle in force mode);
+4. the command is mapped to volts and passed through
+   :func:`~haptic_pc.device.checked_command` — nothing NaN or out of range
+   reaches the actuator;
+5. on every ``exchange_every``-th cycle, the byte to send (beta, whole deg).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import protocol
+from protocol import Force, PreContact, Status, StatusCode
+
+from .calibration import Calibration
+from .controllers import Controller, ControlMode, ExchangeContext, FingerState
+from .device import (
+    ActuatorCommand,
+    CommandRejected,
+    DriveMode,
+    SensorReading,
+    checked_command,
+    safe_command,
+)
+from .pwm import ErrorAccumulatingPwm, Modulator
+from .safety import SafetyConfig, SafetyMonitor
+
+__all__ = ["CoreConfig", "CycleResult", "HapticCore", "exchange_every_for"]
+
+BETA_MAX_DEG = float(protocol.BETA_MAX_DEG)
+_ZONE_CODES = (StatusCode.ZONE_EMPTY, StatusCode.ZONE_OCCUPIED)
+
+
+def exchange_every_for(rate_hz: float, exchange_hz: float) -> int:
+    """Cycles between exchanges for an exchange rate ``exchange_hz`` (Hz), at least 1.
+
+    At 1000 Hz: 29 Hz -> every 34 cycles (29.4 Hz), 11 Hz -> every 91 (11.0 Hz).
+    """
+    if not (rate_hz > 0 and exchange_hz > 0):
+        raise ValueError("rates must be positive")
+    return max(1, round(rate_hz / exchange_hz))
+
+
+@dataclass(frozen=True, slots=True)
+class CoreConfig:
+    """Core parameters.
+
+    Attributes:
+        rate_hz: control rate, Hz (the period is used for the exchange period
+            T; the actual time step comes from the readings).
+        exchange_every: f, cycles between exchanges with the display machine.
+        velocity_window: cycles the beta' backward difference spans (a
+            12-bit pot over 180 deg is 0.044 deg per count: over 1 ms that is
+            44 deg/s of noise per count, over 10 ms 4.4 deg/s).
+        safety: the safety layer's parameters.
+    """
+
+    rate_hz: float = 1000.0
+    exchange_every: int = 34
+    velocity_window: int = 10
+    safety: SafetyConfig = SafetyConfig()
+
+    def __post_init__(self) -> None:
+        if not (self.rate_hz > 0 and math.isfinite(self.rate_hz)):
+            raise ValueError(f"rate_hz must be positive, got {self.rate_hz!r}")
+        if not (isinstance(self.exchange_every, int) and self.exchange_every >= 1):
+            raise ValueError(
+                f"exchange_every must be a whole number >= 1, got {self.exchange_every!r}"
+            )
+        if not (isinstance(self.velocity_window, int) and self.velocity_window >= 1):
+            raise ValueError("velocity_window must be a whole number >= 1")
+
+    @property
+    def exchange_period_s(self) -> float:
+        """T, seconds between exchanges."""
+        return self.exchange_every / self.rate_hz
+
+
+@dataclass(frozen=True, slots=True)
+class CycleResult:
+    """Everything one cycle decided (what the log and the lockstep trace record).
+
+    Attributes:
+        t_s: the reading's time, s.
+        beta_deg: calibrated finger bend, deg (NaN on a sensor fault).
+        beta_dot_deg_s: its rate, deg/s.
+        drum_deg: the drum's measured position, deg (from the drum map).
+        mode: FREE / HOLD / FORCE, or SAFE when safety overrode the controller.
+        gamma_deg: drum target, deg (clamped to 0..180).
+        duty: PWM duty after safety, 0..1.
+        command: the checked actuator command (what to write to the device).
+        report_byte: the byte to send to the display machine this cycle, or None.
+        last_command_byte: the latest valid command byte received, or None.
+        force_percent: the latest force code's percent, or None after a
+            pre-contact code.
+        armed, watchdog, clamped: safety flags (see :class:`SafetyDecision`).
+        foot_switch, kill: the inputs as used this cycle.
+        safe_reason: why the state is safe ("" when it is not).
+        events: operator messages raised this cycle (watchdog, recovery, ...).
+        peer_stopped: the display machine sent STOP (the loop may end).
+    """
+
+    t_s: float
+    beta_deg: float
+    beta_dot_deg_s: float
+    drum_deg: float
+    mode: ControlMode
+    gamma_deg: float
+    duty: float
+    command: ActuatorCommand
+    report_byte: int | None
+    last_command_byte: int | None
+    force_percent: int | None
+    armed: bool
+    watchdog: bool
+    clamped: bool
+    foot_switch: bool
+    kill: bool
+    safe_reason: str
+    events: tuple[str, ...]
+    peer_stopped: bool
+
+    @property
+    def motor_on(self) -> bool:
+        return self.command.motor_on
+
+
+class HapticCore:
+    """Calibration -> controller -> safety -> PWM -> checked command, per cycle.
+
+    Args:
+        calibration: volts <-> degrees.
+        controller: the control law.
+        pwm: the modulator (default :class:`~haptic_pc.pwm.ErrorAccumulatingPwm`).
+        config: rates, exchange interval, safety.
+        servo_min_v, servo_max_v: the device's servo set-point range, V
+            (``Device.servo_min_v`` / ``servo_max_v``).
+    """
+
+    def __init__(
+        self,
+        calibration: Calibration,
+        controller: Controller,
+        *,
+        pwm: Modulator | None = None,
+        config: CoreConfig | None = None,
+        servo_min_v: float = 0.0,
+        servo_max_v: float = 5.0,
+    ) -> None:
+        self.calibration = calibration
+        self.controller = controller
+        self.pwm = pwm if pwm is not None else ErrorAccumulatingPwm()
+        self.config = config or CoreConfig()
+        self.servo_min_v = servo_min_v
+        self.servo_max_v = servo_max_v
+        self.safety = SafetyMonitor(self.config.safety)
+        self.cycles = 0
+        self.rejected_commands = 0
+        self._hist_t = [0.0] * self.config.velocity_window
+        self._hist_b = [0.0] * self.config.velocity_window
+        self._hist_n = 0
+        self._beta_sent: float | None = None
+        self._last_valid_t: float | None = None
+        self._last_cmd_byte: int | None = None
+        self._force: int | None = None
+        self._peer_stopped = False
+        self._in_force = False
+
+    # -- pieces ------------------------------------------------------------
+
+    def _velocity(self, t: float, beta: float) -> float:
+        n = self.config.velocity_window
+        i = self._hist_n % n
+        if self._hist_n >= n:
+            t0, b0 = self._hist_t[i], self._hist_b[i]
+        elif self._hist_n:
+            t0, b0 = self._hist_t[0], self._hist_b[0]
+        else:
+            t0, b0 = t, beta
+        self._hist_t[i] = t
+        self._hist_b[i] = beta
+        self._hist_n += 1
+        dt = t - t0
+        return (beta - b0) / dt if dt > 0 else 0.0
+
+    def _take(self, msg: object, t: float, beta: float, beta_dot: float) -> None:
+        if not isinstance(msg, (PreContact, Force, Status)):
+            return  # Invalid never gets here through an Endpoint; ignore anything else
+        self._last_valid_t = t
+        if isinstance(msg, Status):
+            if msg.code is StatusCode.STOP:
+                if not self._peer_stopped:
+                    self.controller.reset()
+                self._peer_stopped = True
+                return
+            if msg.code is StatusCode.HELLO:
+                self._peer_stopped = False  # a restarted peer handshakes again
+            if msg.code not in _ZONE_CODES:
+                return
+        self._peer_stopped = False
+        self._last_cmd_byte = protocol.encode_command(msg)
+        self._force = msg.percent if isinstance(msg, Force) else None
+        sent = self._beta_sent if self._beta_sent is not None else beta
+        ctx = ExchangeContext(sent, beta, beta_dot, self.config.exchange_period_s)
+        self.controller.on_command(msg, ctx)
+
+    # -- the cycle -----------------------------------------------------------
+
+    def cycle(self, reading: SensorReading, received: list | tuple = ()) -> CycleResult:
+        """Run one control cycle for ``reading`` and the commands received since the last."""
+        t = float(reading.t_s)
+        cal = self.calibration
+        v = reading.finger_pot_v
+        finite_v = isinstance(v, (int, float)) and math.isfinite(v)
+        beta = cal.finger.beta_deg(v) if finite_v else math.nan
+        finger_ok = finite_v and 0.0 <= beta <= BETA_MAX_DEG
+        dv = reading.drum_pot_v
+        drum = (
+            cal.drum.deg_for_volts(dv)
+            if isinstance(dv, (int, float)) and math.isfinite(dv)
+            else math.nan
+        )
+        beta_dot = self._velocity(t, beta) if finger_ok else 0.0
+        if beta_dot != beta_dot:
+            beta_dot = 0.0
+
+        was_tripped = self.safety.watchdog_tripped
+        for msg in received:
+            self._take(msg, t, beta if finger_ok else 0.0, beta_dot)
+
+        wanted = self.controller.output(FingerState(t, beta if finger_ok else 0.0, beta_dot))
+        since = math.inf if self._last_valid_t is None else t - self._last_valid_t
+        decision = self.safety.step(
+            t,
+            beta,
+            wanted,
+            finger_ok=finger_ok,
+            foot_switch_pressed=bool(reading.foot_switch_pressed),
+            kill=bool(reading.kill),
+            seconds_since_valid=since,
+            link_seen=self._last_valid_t is not None,
+            outside_surfaces=self.controller.outside_surfaces,
+            peer_stopped=self._peer_stopped,
+        )
+        if decision.watchdog_tripped and not was_tripped:
+            self.controller.reset()  # stale latches must not survive a link loss
+        out = decision.output
+        gamma = out.drum_target_deg
+        if gamma != gamma:
+            gamma = beta + self.config.safety.alpha_max_deg if finger_ok else BETA_MAX_DEG
+        gamma = min(max(gamma, 0.0), BETA_MAX_DEG)
+        target_v = cal.drum.volts_for_deg(gamma)
+
+        duty = 0.0
+        if out.mode is ControlMode.FORCE:
+            duty = out.duty
+            self._in_force = True
+            cmd = ActuatorCommand(DriveMode.FORCE, target_v, self.pwm.step(duty), 1)
+        else:
+            if self._in_force:
+                self.pwm.reset()
+                self._in_force = False
+            if out.mode is ControlMode.SAFE and not decision.motor_allowed:
+                cmd = safe_command(target_v)
+            else:
+                cmd = ActuatorCommand(DriveMode.POSITION, target_v, True, 1)
+        try:
+            cmd = checked_command(cmd, servo_min_v=self.servo_min_v, servo_max_v=self.servo_max_v)
+        except CommandRejected:
+            self.rejected_commands += 1
+            lo, hi = sorted((self.servo_min_v, self.servo_max_v))
+            cmd = safe_command(hi if target_v != target_v else min(max(target_v, lo), hi))
+            duty = 0.0
+
+        report = None
+        if self.cycles % self.config.exchange_every == 0:
+            if finger_ok:
+                report = protocol.encode_report(beta)
+                self._beta_sent = float(report)
+            else:
+                report = int(StatusCode.KEEPALIVE)
+        self.cycles += 1
+        events = self.safety.take_events()
+        return CycleResult(
+            t_s=t,
+            beta_deg=beta,
+            beta_dot_deg_s=beta_dot,
+            drum_deg=drum,
+            mode=out.mode,
+            gamma_deg=gamma,
+            duty=duty,
+            command=cmd,
+            report_byte=report,
+            last_command_byte=self._last_cmd_byte,
+            force_percent=self._force,
+            armed=decision.armed,
+            watchdog=decision.watchdog_tripped,
+            clamped=decision.clamped,
+            foot_switch=bool(reading.foot_switch_pressed),
+            kill=bool(reading.kill),
+            safe_reason=decision.reason,
+            events=tuple(events),
+            peer_stopped=self._peer_stopped,
+        )

@@ -1,0 +1,237 @@
+"""Lockstep runner: the same core, in simulated time, with an in-process display peer.
+
+Rules of this module: no sleeping, no port, no thread. Cycle ``k`` happens at
+``t = t0 + k / rate``; the device is read at ``t``, the core decides, the
+command is written, and on exchange cycles the report byte is handed to the
+peer, whose reply is delivered to the core at the first cycle at or after
+``t + delay_s`` (the round trip: at 9600 baud one byte each way is 2.08 ms).
+The peer sees the byte half-way, at ``t + delay_s / 2``.
+
+The peer is any callable ``peer(byte, t_s) -> reply byte or None`` — for
+example :meth:`vr_pc.contact_model.ContactModel.respond`; a one-argument
+``byte -> byte`` callable can be wrapped with :func:`as_peer`. ``peer=None``
+never answers (a dead link).
+
+The result keeps a per-cycle trace in numpy arrays, with helpers for what the
+experiments measure (first contact, peak penetration, oscillation).
+"""
+
+from __future__ import annotations
+
+import collections
+import inspect
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+import protocol
+from protocol import Invalid
+from shared.link import wire_time_s
+
+from .core import CycleResult, HapticCore
+from .device import Device, EndOfInput, SensorReading
+
+__all__ = ["LockstepResult", "Peer", "as_peer", "run_lockstep"]
+
+#: ``peer(report_byte, t_s) -> command byte or None``.
+Peer = Callable[[int, float], "int | None"]
+
+MODE_CODES = {"free": 0, "hold": 1, "force": 2, "safe": 3}
+
+#: Round trip of one byte each way at 9600 baud 8N1, s.
+DEFAULT_DELAY_S = 2 * wire_time_s(9600)
+
+
+def as_peer(fn: Callable[..., int | None]) -> Peer:
+    """Adapt ``byte -> byte`` or ``(byte, t_s) -> byte`` to :data:`Peer`."""
+    try:
+        n = len(inspect.signature(fn).parameters)
+    except (TypeError, ValueError):
+        n = 2
+    if n >= 2:
+        return fn
+    return lambda byte, _t: fn(byte)
+
+
+@dataclass
+class LockstepResult:
+    """Per-cycle trace of a lockstep run (arrays of equal length, one entry per cycle).
+
+    Attributes:
+        t_s, beta_deg, beta_dot_deg_s, drum_deg, gamma_deg, duty: as in
+            :class:`~haptic_pc.core.CycleResult` (deg, deg/s, 0..1).
+        mode: :data:`MODE_CODES` value per cycle (0 free, 1 hold, 2 force, 3 safe).
+        motor_on, watchdog, armed: booleans per cycle.
+        report_byte, command_byte: byte sent this cycle / latest command
+            byte received (-1 for none).
+        probes: extra per-cycle values from the ``probe`` callable (e.g. the
+            simulated world's true finger angle).
+        events: ``(t_s, message)`` raised by the safety layer.
+        invalid_bytes: reply bytes that were not valid commands (dropped).
+    """
+
+    t_s: np.ndarray
+    beta_deg: np.ndarray
+    beta_dot_deg_s: np.ndarray
+    drum_deg: np.ndarray
+    gamma_deg: np.ndarray
+    duty: np.ndarray
+    mode: np.ndarray
+    motor_on: np.ndarray
+    watchdog: np.ndarray
+    armed: np.ndarray
+    report_byte: np.ndarray
+    command_byte: np.ndarray
+    probes: dict[str, np.ndarray] = field(default_factory=dict)
+    events: list[tuple[float, str]] = field(default_factory=list)
+    invalid_bytes: int = 0
+    ended_early: str = ""
+
+    def __len__(self) -> int:
+        return len(self.t_s)
+
+    def _series(self, key: str | None) -> np.ndarray:
+        if key is None:
+            return self.beta_deg
+        return self.probes[key] if key in self.probes else getattr(self, key)
+
+    def first_contact_index(self, surface_deg: float, key: str | None = None) -> int | None:
+        """First cycle at which the finger (``key``, default measured beta) reaches the surface."""
+        idx = np.flatnonzero(self._series(key) >= surface_deg)
+        return int(idx[0]) if idx.size else None
+
+    def first_contact_deg(self, surface_deg: float, key: str | None = None) -> float | None:
+        """Where the finger first stopped at or past ``surface_deg``: the first local maximum.
+
+        The finger's angle at the first cycle after reaching the surface at
+        which it stops advancing (beta' <= 0), deg; None if it never reached it.
+        """
+        x = self._series(key)
+        i = self.first_contact_index(surface_deg, key)
+        if i is None:
+            return None
+        d = np.diff(x[i:])
+        stop = np.flatnonzero(d <= 0)
+        j = i + (int(stop[0]) if stop.size else len(d))
+        return float(x[j])
+
+    def peak_penetration_deg(self, surface_deg: float, key: str | None = None) -> float:
+        """Largest ``beta - surface`` over the run, deg (0 if never past it)."""
+        return float(max(0.0, np.max(self._series(key)) - surface_deg))
+
+    def oscillation_deg(self, last_s: float = 0.5, key: str | None = None) -> float:
+        """max - min of the finger angle over the last ``last_s`` seconds, deg."""
+        x = self._series(key)
+        sel = self.t_s >= self.t_s[-1] - last_s
+        return float(np.ptp(x[sel])) if sel.any() else 0.0
+
+    def oscillation_last_reports_deg(self, n: int = 10) -> float:
+        """max - min of the last ``n`` betas sent (the source's oscillation measure), deg."""
+        sent = self.report_byte[(self.report_byte >= 0) & (self.report_byte <= 180)]
+        return float(np.ptp(sent[-n:])) if sent.size else 0.0
+
+    def mode_fraction(self, mode: str) -> float:
+        """Fraction of cycles spent in ``mode`` ("free", "hold", "force", "safe")."""
+        return float(np.mean(self.mode == MODE_CODES[mode])) if len(self) else 0.0
+
+
+def run_lockstep(
+    core: HapticCore,
+    device: Device,
+    peer: Peer | None,
+    *,
+    seconds: float,
+    rate_hz: float | None = None,
+    t0_s: float = 0.0,
+    delay_s: float = DEFAULT_DELAY_S,
+    probe: Callable[[Device], dict[str, float]] | None = None,
+    reading_filter: Callable[[SensorReading], SensorReading] | None = None,
+    on_cycle: Callable[[CycleResult], None] | None = None,
+    stop_on_peer_stop: bool = True,
+) -> LockstepResult:
+    """Run ``core`` against ``device`` and ``peer`` for ``seconds`` of simulated time.
+
+    Args:
+        core: the haptic core (its config's ``rate_hz`` unless ``rate_hz``).
+        device: any :class:`~haptic_pc.device.Device`, read at simulated times.
+        peer: the display machine's stand-in, or None for a silent link.
+        seconds: simulated duration, s.
+        t0_s: simulated start time (after a calibration run, for example), s.
+        delay_s: reply round-trip delay, s (>= 0).
+        probe: called after each write; its values are traced in ``probes``.
+        reading_filter: transforms each reading (foot-switch or kill scripts).
+        on_cycle: called with each :class:`~haptic_pc.core.CycleResult`.
+        stop_on_peer_stop: end the run when the peer sends STOP.
+    """
+    rate = rate_hz if rate_hz is not None else core.config.rate_hz
+    if not (rate > 0 and seconds >= 0 and delay_s >= 0 and math.isfinite(delay_s)):
+        raise ValueError("rate must be > 0, seconds and delay_s >= 0")
+    n = int(round(seconds * rate))
+    dt = 1.0 / rate
+    cols = {
+        k: np.zeros(n)
+        for k in ("t_s", "beta_deg", "beta_dot_deg_s", "drum_deg", "gamma_deg", "duty")
+    }
+    ints = {k: np.full(n, -1, dtype=np.int16) for k in ("mode", "report_byte", "command_byte")}
+    bools = {k: np.zeros(n, dtype=bool) for k in ("motor_on", "watchdog", "armed")}
+    probes: dict[str, list[float]] = collections.defaultdict(list)
+    events: list[tuple[float, str]] = []
+    pending: collections.deque[tuple[float, int]] = collections.deque()
+    invalid = 0
+    ended = ""
+    count = 0
+    for k in range(n):
+        t = t0_s + k * dt
+        received = []
+        while pending and pending[0][0] <= t + 1e-12:
+            _, byte = pending.popleft()
+            msg = protocol.decode_command(byte)
+            if isinstance(msg, Invalid):
+                invalid += 1
+            else:
+                received.append(msg)
+        try:
+            reading = device.read(t)
+        except EndOfInput as exc:
+            ended = str(exc) or "device input ended"
+            break
+        if reading_filter is not None:
+            reading = reading_filter(reading)
+        res = core.cycle(reading, received)
+        device.write(res.command)
+        if probe is not None:
+            for key, val in probe(device).items():
+                probes[key].append(val)
+        if res.report_byte is not None and peer is not None:
+            reply = peer(res.report_byte, t + delay_s / 2)
+            if reply is not None:
+                pending.append((t + delay_s, reply))
+        cols["t_s"][k] = res.t_s
+        cols["beta_deg"][k] = res.beta_deg
+        cols["beta_dot_deg_s"][k] = res.beta_dot_deg_s
+        cols["drum_deg"][k] = res.drum_deg
+        cols["gamma_deg"][k] = res.gamma_deg
+        cols["duty"][k] = res.duty
+        ints["mode"][k] = MODE_CODES[res.mode.value]
+        ints["report_byte"][k] = -1 if res.report_byte is None else res.report_byte
+        ints["command_byte"][k] = -1 if res.last_command_byte is None else res.last_command_byte
+        bools["motor_on"][k] = res.command.motor_on
+        bools["watchdog"][k] = res.watchdog
+        bools["armed"][k] = res.armed
+        events.extend((t, e) for e in res.events)
+        if on_cycle is not None:
+            on_cycle(res)
+        count = k + 1
+        if stop_on_peer_stop and res.peer_stopped:
+            ended = "peer sent STOP"
+            break
+    trim = {k: v[:count] for k, v in {**cols, **ints, **bools}.items()}
+    return LockstepResult(
+        **trim,
+        probes={k: np.asarray(v[:count]) for k, v in probes.items()},
+        events=events,
+        invalid_bytes=invalid,
+        ended_early=ended,
+    )
