@@ -51,7 +51,13 @@ def discretise(a: np.ndarray, b: np.ndarray, h_s: float) -> tuple[np.ndarray, np
 
 
 def dissipation_gramian(a: np.ndarray, b: np.ndarray, q: np.ndarray, h_s: float) -> np.ndarray:
-    """``W`` with ``integral_0^h s(t)^T Q s(t) dt = z0^T W z0``, ``z0 = [s0; u]``."""
+    """``W`` with ``integral_0^h s(t)^T Q s(t) dt = z0^T W z0``, ``z0 = [s0; u]``.
+
+    Van Loan's block exponential overflows on stiff modes (its ``-M^T``
+    block grows like ``exp(|lambda| h)``), so it is taken over a short
+    ``h / 2^k`` (``|M| h / 2^k <= 1``) and doubled back up:
+    ``W(2t) = W(t) + Phi(t)^T W(t) Phi(t)``, ``Phi(2t) = Phi(t)^2``.
+    """
     n, m = b.shape
     k = n + m
     mz = np.zeros((k, k))
@@ -59,12 +65,19 @@ def dissipation_gramian(a: np.ndarray, b: np.ndarray, q: np.ndarray, h_s: float)
     mz[:n, n:] = b
     qz = np.zeros((k, k))
     qz[:n, :n] = q
+    norm = float(np.max(np.sum(np.abs(mz), axis=1))) if k else 0.0
+    doublings = max(0, math.ceil(math.log2(norm * h_s))) if norm * h_s > 1.0 else 0
+    tau = h_s / 2.0**doublings
     big = np.zeros((2 * k, 2 * k))
     big[:k, :k] = -mz.T
     big[:k, k:] = qz
     big[k:, k:] = mz
-    e = scipy.linalg.expm(big * h_s)
-    w = e[k:, k:].T @ e[:k, k:]
+    e = scipy.linalg.expm(big * tau)
+    phi = e[k:, k:]
+    w = phi.T @ e[:k, k:]
+    for _ in range(doublings):
+        w = w + phi.T @ w @ phi
+        phi = phi @ phi
     return 0.5 * (w + w.T)
 
 
