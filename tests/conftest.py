@@ -78,6 +78,18 @@ def _alive_suspects(marker: str) -> dict[int, str]:
     return {pid: table[pid][2] for pid in pids if pid in table and table[pid][1] != "Z"}
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _multiprocessing_resource_tracker() -> None:
+    """Start multiprocessing's resource tracker once, before any test.
+
+    The first process pool starts it and it lives until pytest exits: a
+    session-wide helper, not a leak of the test that happened to start it.
+    """
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()
+
+
 @pytest.fixture(autouse=True)
 def no_leftover_processes(request: pytest.FixtureRequest) -> Iterator[None]:
     marker = str(request.config._tmp_path_factory.getbasetemp())  # noqa: SLF001
