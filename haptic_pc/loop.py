@@ -1,0 +1,386 @@
+"""The fixed-rate real-time loop: the core, a wall clock, the serial endpoint and the log.
+
+Rules of this module: everything that knows about real time lives here and
+nothing else does. Per cycle ``k`` (period ``P = 1 / rate``, deadline
+``t0 + (k + 1) P``):
+
+1. poll the endpoint without waiting (valid commands only; invalid bytes are
+   counted and dropped by :class:`~shared.endpoint.Endpoint`);
+2. read the device at the cycle's scheduled time ``k P`` (a real DAQ stamps
+   its own samples; a simulated world advances on a uniform grid), apply the
+   input overrides (foot switch / kill from the terminal or a script);
+3. :meth:`HapticCore.cycle`, write the checked command, send the report
+   byte on exchange cycles, log the row;
+4. wait for the deadline: ``time.sleep`` for all but the last ``spin_s``,
+   then spin on ``perf_counter`` (sleep alone overshoots by 50–100 us).
+
+A cycle whose work ends after its deadline is a *missed deadline*. When the
+loop falls more than one whole period behind it does not try to catch up with
+a burst of back-to-back cycles: it skips to the next slot (counted in
+``skipped``). Achieved rate, cycle-time p50 / p99 (the work, not the wait)
+and missed deadlines are reported every ``report_every_s`` and at the end.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from typing import TextIO
+
+import numpy as np
+
+from shared.link import LinkLost
+
+from .core import CycleResult, HapticCore
+from .cycle_log import CycleLog
+from .device import Device, DeviceError, EndOfInput, SensorReading, safe_command
+
+__all__ = [
+    "EXIT_DEVICE",
+    "EXIT_LINK",
+    "EXIT_OK",
+    "InputOverrides",
+    "LoopOutcome",
+    "LoopStats",
+    "RealTimeLoop",
+    "TimingRecorder",
+    "install_stop_signals",
+    "parse_foot_switch_script",
+]
+
+EXIT_OK = 0
+EXIT_LINK = 3
+EXIT_DEVICE = 5
+
+
+@dataclass
+class InputOverrides:
+    """Inputs forced from outside the device (the terminal, a script), thread-safe enough.
+
+    The foot switch used is the device's AND this one (either can release
+    it); kill is the device's OR this one. ``foot_switch_script`` is a list of
+    ``(t_s, pressed)`` changes applied at those loop times (simulation).
+    """
+
+    foot_switch_pressed: bool = True
+    kill: bool = False
+    foot_switch_script: list[tuple[float, bool]] = field(default_factory=list)
+
+    def apply(self, reading: SensorReading) -> SensorReading:
+        """``reading`` with the overrides applied (the same object when none acts)."""
+        foot = self.foot_switch_pressed and (
+            not self.foot_switch_script or self._scripted(reading.t_s)
+        )
+        if foot and not self.kill:
+            return reading
+        return replace(
+            reading,
+            foot_switch_pressed=reading.foot_switch_pressed and foot,
+            kill=reading.kill or self.kill,
+        )
+
+    def _scripted(self, t_s: float) -> bool:
+        state = True
+        for t, pressed in self.foot_switch_script:
+            if t_s >= t:
+                state = pressed
+        return state
+
+
+def parse_foot_switch_script(text: str) -> list[tuple[float, bool]]:
+    """``"2.0:up,3.5:down"`` -> ``[(2.0, False), (3.5, True)]`` (times in s)."""
+    out = []
+    for part in filter(None, (p.strip() for p in text.split(","))):
+        t, _, state = part.partition(":")
+        state = state.strip().lower()
+        if state not in ("up", "down", "released", "pressed"):
+            raise ValueError(f"foot switch event {part!r}: use TIME:up or TIME:down")
+        try:
+            ts = float(t)
+        except ValueError:
+            raise ValueError(f"foot switch event {part!r}: {t!r} is not a time in s") from None
+        if not (math.isfinite(ts) and ts >= 0):
+            raise ValueError(f"foot switch event {part!r}: time must be >= 0")
+        out.append((ts, state in ("down", "pressed")))
+    return sorted(out)
+
+
+class TimingRecorder:
+    """Per-cycle work times and lateness, preallocated (no allocation per cycle)."""
+
+    def __init__(self, capacity: int) -> None:
+        self.work_s = np.zeros(max(capacity, 1))
+        self.n = 0
+        self.missed = 0
+        self.skipped = 0
+
+    def add(self, work_s: float, missed: bool) -> None:
+        if self.n == len(self.work_s):
+            self.work_s = np.concatenate([self.work_s, np.zeros(len(self.work_s))])
+        self.work_s[self.n] = work_s
+        self.n += 1
+        if missed:
+            self.missed += 1
+
+
+@dataclass(frozen=True)
+class LoopStats:
+    """Timing figures of a run (or of one reporting window).
+
+    Attributes:
+        cycles: cycles run.
+        elapsed_s: wall time, s.
+        achieved_hz: cycles / elapsed, Hz.
+        work_p50_s, work_p99_s, work_max_s: per-cycle work time, s.
+        missed: cycles whose work ended after their deadline.
+        skipped: whole periods skipped after falling behind.
+    """
+
+    cycles: int
+    elapsed_s: float
+    achieved_hz: float
+    work_p50_s: float
+    work_p99_s: float
+    work_max_s: float
+    missed: int
+    skipped: int
+
+    @property
+    def missed_fraction(self) -> float:
+        return self.missed / self.cycles if self.cycles else 0.0
+
+    @classmethod
+    def from_samples(
+        cls, work_s: np.ndarray, elapsed_s: float, missed: int, skipped: int
+    ) -> LoopStats:
+        n = len(work_s)
+        if n:
+            p50, p99 = np.percentile(work_s, [50, 99])
+            mx = float(np.max(work_s))
+        else:
+            p50 = p99 = mx = 0.0
+        hz = n / elapsed_s if elapsed_s > 0 else 0.0
+        return cls(n, elapsed_s, hz, float(p50), float(p99), mx, missed, skipped)
+
+    def summary(self) -> str:
+        return (
+            f"rate {self.achieved_hz:.1f} Hz over {self.elapsed_s:.2f} s, "
+            f"cycle p50 {self.work_p50_s * 1e6:.0f} us p99 {self.work_p99_s * 1e6:.0f} us "
+            f"max {self.work_max_s * 1e6:.0f} us, missed {self.missed} "
+            f"({100 * self.missed_fraction:.2f} %), skipped {self.skipped}"
+        )
+
+    def to_dict(self) -> dict:
+        return {
+            "cycles": self.cycles,
+            "elapsed_s": self.elapsed_s,
+            "achieved_hz": self.achieved_hz,
+            "work_p50_s": self.work_p50_s,
+            "work_p99_s": self.work_p99_s,
+            "work_max_s": self.work_max_s,
+            "missed": self.missed,
+            "missed_fraction": self.missed_fraction,
+            "skipped": self.skipped,
+        }
+
+
+@dataclass(frozen=True)
+class LoopOutcome:
+    """How a run ended: ``reason``, the exit code and the timing figures."""
+
+    reason: str
+    exit_code: int
+    stats: LoopStats
+    last: CycleResult | None = None
+
+
+class RealTimeLoop:
+    """Runs ``core`` against ``device`` and ``endpoint`` at ``core.config.rate_hz``.
+
+    Args:
+        core: the per-cycle core.
+        device: the device backend.
+        endpoint: the serial endpoint (``None``: no link; the watchdog never
+            feeds, useful for a bench test of the loop alone).
+        seconds: run length, s (None: until stopped).
+        log: the CSV cycle log, or None.
+        overrides: terminal / scripted inputs.
+        report_every_s: period of the progress line on ``out``, s (0: never).
+        out: where progress and events go (stderr).
+        spin_s: the last part of each wait spent spinning, s.
+        on_cycle: called with each result (tests, benchmarks).
+    """
+
+    def __init__(
+        self,
+        core: HapticCore,
+        device: Device,
+        endpoint: object | None,
+        *,
+        seconds: float | None = None,
+        log: CycleLog | None = None,
+        overrides: InputOverrides | None = None,
+        report_every_s: float = 1.0,
+        out: TextIO = sys.stderr,
+        spin_s: float = 3e-4,
+        on_cycle: Callable[[CycleResult], None] | None = None,
+        clock: Callable[[], float] = time.perf_counter,
+    ) -> None:
+        self.core = core
+        self.device = device
+        self.endpoint = endpoint
+        self.seconds = seconds
+        self.log = log
+        self.overrides = overrides or InputOverrides()
+        self.report_every_s = report_every_s
+        self.out = out
+        self.spin_s = spin_s
+        self.on_cycle = on_cycle
+        self.clock = clock
+        self.period_s = 1.0 / core.config.rate_hz
+        self.stop_requested = threading.Event()
+        self.stop_reason = "stopped"
+        cap = int((seconds or 60.0) * core.config.rate_hz) + 16
+        self.timing = TimingRecorder(cap)
+
+    def request_stop(self, reason: str = "stopped") -> None:
+        self.stop_reason = reason
+        self.stop_requested.set()
+
+    def _say(self, text: str) -> None:
+        print(f"haptic-pc: {text}", file=self.out, flush=True)
+
+    def _wait_until(self, deadline: float) -> None:
+        clock = self.clock
+        left = deadline - clock()
+        if left > self.spin_s:
+            time.sleep(left - self.spin_s)
+        while clock() < deadline:
+            pass
+
+    def _go_safe(self, target_v: float | None = None) -> None:
+        try:
+            v = self.device.servo_max_v if target_v is None else target_v
+            self.device.write(safe_command(v))
+        except Exception as exc:  # noqa: BLE001 - best effort on the way down
+            self._say(f"could not write the safe command: {exc}")
+
+    def run(self) -> LoopOutcome:
+        """Run until ``seconds``, a stop request, the peer's STOP, or a failure."""
+        core, device, ep = self.core, self.device, self.endpoint
+        period = self.period_s
+        clock = self.clock
+        n_max = None if self.seconds is None else int(round(self.seconds * core.config.rate_hz))
+        t0 = clock()
+        k = 0
+        next_report = t0 + self.report_every_s if self.report_every_s > 0 else math.inf
+        win_start_n, win_start_t, win_missed = 0, t0, 0
+        last: CycleResult | None = None
+        reason, code = "finished", EXIT_OK
+        timing = self.timing
+        try:
+            while n_max is None or timing.n < n_max:
+                if self.stop_requested.is_set():
+                    reason = self.stop_reason
+                    break
+                start = clock()
+                received = ep.poll(0.0) if ep is not None else []
+                # the device is read at the cycle's scheduled time: a real DAQ stamps its
+                # own samples; the simulated world then advances on a uniform grid
+                reading = self.overrides.apply(device.read(k * period))
+                res = core.cycle(reading, received)
+                device.write(res.command)
+                if res.report_byte is not None and ep is not None:
+                    ep.send(res.report_byte)
+                if self.log is not None:
+                    self.log.write(reading, res)
+                if self.on_cycle is not None:
+                    self.on_cycle(res)
+                last = res
+                for e in res.events:
+                    self._say(e)
+                end = clock()
+                deadline = t0 + (k + 1) * period
+                timing.add(end - start, end > deadline)
+                if res.peer_stopped:
+                    reason = "the display machine sent STOP"
+                    break
+                if end >= next_report:
+                    w = timing.work_s[win_start_n : timing.n]
+                    st = LoopStats.from_samples(
+                        w, end - win_start_t, timing.missed - win_missed, timing.skipped
+                    )
+                    self._say(f"{st.summary()}; mode {res.mode.value}, beta {res.beta_deg:.1f} deg")
+                    win_start_n, win_start_t, win_missed = timing.n, end, timing.missed
+                    next_report = end + self.report_every_s
+                k += 1
+                behind = clock() - (t0 + k * period)
+                if behind > period:
+                    skip = int(behind // period)
+                    timing.skipped += skip
+                    k += skip
+                self._wait_until(t0 + k * period)
+        except EndOfInput as exc:
+            reason = str(exc) or "device input ended"
+        except LinkLost as exc:
+            reason, code = f"link lost: {exc}", EXIT_LINK
+        except DeviceError as exc:
+            reason, code = f"device failed: {exc}", EXIT_DEVICE
+        finally:
+            self._go_safe(last.command.servo_target_v if last is not None else None)
+        elapsed = clock() - t0
+        stats = LoopStats.from_samples(
+            timing.work_s[: timing.n], elapsed, timing.missed, timing.skipped
+        )
+        return LoopOutcome(reason, code, stats, last)
+
+
+def install_stop_signals(loop: RealTimeLoop) -> Callable[[], None]:
+    """SIGINT / SIGTERM request a clean stop; returns a function restoring the old handlers."""
+    old = {}
+
+    def handler(signum: int, _frame: object) -> None:
+        loop.request_stop(f"stopped by {signal.Signals(signum).name}")
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        old[sig] = signal.signal(sig, handler)
+
+    def restore() -> None:
+        for sig, h in old.items():
+            signal.signal(sig, h)
+
+    return restore
+
+
+class KeyboardControl(threading.Thread):
+    """Reads terminal commands on a daemon thread: ``f`` toggles the foot switch,
+    ``k`` toggles kill, ``q`` stops the run (each followed by Enter)."""
+
+    HELP = "keys (then Enter): f = foot switch toggle, k = kill toggle, q = quit"
+
+    def __init__(self, loop: RealTimeLoop, stream: TextIO = sys.stdin) -> None:
+        super().__init__(name="haptic-pc-keys", daemon=True)
+        self.loop = loop
+        self.stream = stream
+
+    def run(self) -> None:
+        ov = self.loop.overrides
+        for line in self.stream:
+            cmd = line.strip().lower()
+            if cmd == "f":
+                ov.foot_switch_pressed = not ov.foot_switch_pressed
+                state = "pressed" if ov.foot_switch_pressed else "released"
+                self.loop._say(f"foot switch {state} (terminal)")
+            elif cmd == "k":
+                ov.kill = not ov.kill
+                self.loop._say(f"kill {'ON' if ov.kill else 'off'} (terminal)")
+            elif cmd == "q":
+                self.loop.request_stop("stopped from the terminal")
+                return
+            elif cmd:
+                self.loop._say(self.HELP)
