@@ -31,7 +31,14 @@ from scipy.optimize import brentq
 
 from .linear import LinearMode
 
-__all__ = ["SwitchFn", "SwitchShape", "find_first_event", "make_shape", "make_switch"]
+__all__ = [
+    "piece_maximum",
+    "SwitchFn",
+    "SwitchShape",
+    "find_first_event",
+    "make_shape",
+    "make_switch",
+]
 
 #: absolute time tolerance of the root finder (s).
 TIME_TOL_S = 1e-15
@@ -191,3 +198,49 @@ def find_first_event(
             return best
         sa = sb
     return None
+
+
+def piece_maximum(
+    mode: LinearMode,
+    s0: tuple,
+    u: Sequence[float],
+    h_s: float,
+    s_end: tuple,
+    pos: int,
+    vel: int,
+    floor: float,
+) -> tuple[float, float] | None:
+    """The largest ``s[pos]`` above ``floor`` inside the step, at a zero of
+    ``s[vel]`` going + to -, as ``(value, tau)``; None if none beats ``floor``.
+
+    Same pieces as the event search; a piece is examined only if its end
+    tangents (concavity, as in :func:`_tangent_bound`) allow a value above
+    ``floor``.
+    """
+    n = mode.substeps(h_s)
+    dt = h_s / n
+    sa = s0
+    best: tuple[float, float] | None = None
+    for i in range(n):
+        last = i == n - 1
+        sb = s_end if last else mode.step(sa, u, dt)
+        va, vb = sa[vel], sb[vel]
+        if va > 0.0 and vb < 0.0:
+            bound = _tangent_bound(0.0, dt, sa[pos], sb[pos], va, vb)
+            if bound > floor:
+                a = i * dt
+
+                def v_at(t: float, sa: tuple = sa) -> float:
+                    return mode.state_at(sa, u, t)[vel]
+
+                lo, hi = v_at(0.0), v_at(dt)
+                if lo > 0.0 and hi < 0.0:
+                    t_peak = brentq(v_at, 0.0, dt, xtol=TIME_TOL_S, rtol=8.9e-16)
+                else:  # rounding moved the sign to an end
+                    t_peak = 0.0 if lo <= 0.0 else dt
+                x = mode.state_at(sa, u, t_peak)[pos]
+                if x > floor and (best is None or x > best[0]):
+                    best = (x, a + t_peak)
+                    floor = x
+        sa = sb
+    return best

@@ -137,8 +137,12 @@ class LinearMode:
     ``dissipated(s, u, h)`` the energy dissipated over the step (J).
     """
 
-    #: compiled step sizes kept per mode (grid steps repeat; event cuts do not).
-    MAX_CACHED = 64
+    #: step sizes kept per mode (grid steps and the few phases between
+    #: interleaved grids repeat; event cuts do not).
+    MAX_CACHED = 2048
+    #: uses of a step size before it is compiled to float code (compiling
+    #: costs about as much as 40 numpy steps).
+    COMPILE_AFTER = 8
 
     def __init__(
         self,
@@ -155,8 +159,16 @@ class LinearMode:
         self.name = name
         self.n, self.m = self.b.shape
         self._steps: dict[float, StepFn] = {}
+        self._raw_steps: dict[float, StepFn] = {}
+        self._raw_balance: dict[float, Callable] = {}
+        self._mats: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         self._diss: dict[float, Callable] = {}
+        self._diss_mats: dict[float, np.ndarray] = {}
         self._seen: dict[float, int] = {}
+        self._balance: dict[float, Callable] = {}
+        #: ``factory(W(h)) -> balance(s0, s1, u)``: a compiled per-step energy
+        #: balance for repeated step sizes (set by the owner of the mode).
+        self.balance_factory: Callable[[np.ndarray], Callable] | None = None
         self.energy = compile_quadratic(self.p, 0.5)
         eig = np.linalg.eigvals(self.a) if self.n else np.zeros(0)
         #: fastest oscillation (rad/s): sets how finely events are searched.
@@ -164,34 +176,40 @@ class LinearMode:
         finite = eig.real[np.isfinite(eig.real)]
         self.decay_max_per_s = float(np.max(-finite)) if finite.size else 0.0
 
-    def _compiled(self, h_s: float) -> StepFn | None:
-        fn = self._steps.get(h_s)
-        if fn is not None:
-            return fn
-        seen = self._seen.get(h_s, 0) + 1
-        self._seen[h_s] = seen
-        if seen >= 2 and len(self._steps) < self.MAX_CACHED:
-            phi, gamma = discretise(self.a, self.b, h_s)
-            fn = compile_affine(phi, gamma)
-            self._steps[h_s] = fn
-            return fn
-        if len(self._seen) > 4 * self.MAX_CACHED:
-            self._seen.clear()
-        return None
-
     def step(self, s: Sequence[float], u: Sequence[float], h_s: float) -> tuple:
         """State after ``h_s`` seconds with ``u`` held (exact).
 
         Grid steps differ in their last bits (``k/1000 - (k-1)/1000``); they
-        share one compiled step, keyed and computed at ``h_s`` rounded to
+        share one cached step, keyed and computed at ``h_s`` rounded to
         1e-15 s (a 1e-15 s timing difference, far below any physics here).
+        Lengths seen once use a fresh exponential; repeated ones a cached
+        matrix, then compiled float code.
         """
-        if h_s > 1e-9:
-            h_s = round(h_s, 15)
-        fn = self._compiled(h_s)
+        fn = self._raw_steps.get(h_s)
         if fn is not None:
             return fn(s, u)
-        return self.state_at(s, u, h_s)
+        h_raw = h_s
+        if h_s > 1e-9:
+            h_s = round(h_s, 15)
+        fn = self._steps.get(h_s)
+        if fn is not None:
+            if len(self._raw_steps) < 4 * self.MAX_CACHED:
+                self._raw_steps[h_raw] = fn
+            return fn(s, u)
+        seen = self._seen.get(h_s, 0) + 1
+        if len(self._seen) < self.MAX_CACHED or h_s in self._seen:
+            self._seen[h_s] = seen
+        mats = self._mats.get(h_s)
+        if mats is None:
+            mats = discretise(self.a, self.b, h_s)
+            if seen >= 2 and len(self._mats) < self.MAX_CACHED:
+                self._mats[h_s] = mats
+        elif seen >= self.COMPILE_AFTER:
+            fn = compile_affine(*mats)
+            self._steps[h_s] = fn
+            return fn(s, u)
+        phi, gamma = mats
+        return tuple((phi @ np.asarray(s, float) + gamma @ np.asarray(u, float)).tolist())
 
     def state_at(self, s: Sequence[float], u: Sequence[float], tau_s: float) -> tuple:
         """State after ``tau_s`` (any length, uncached matrix exponential)."""
@@ -205,12 +223,36 @@ class LinearMode:
         if h_s > 1e-9:
             h_s = round(h_s, 15)
         fn = self._diss.get(h_s)
-        if fn is None:
+        if fn is not None:
+            return fn(tuple(s) + tuple(u))
+        w = self._diss_mats.get(h_s)
+        seen = self._seen.get(h_s, 0)
+        if w is None:
             w = dissipation_gramian(self.a, self.b, self.q, h_s)
+            if seen >= 2 and len(self._diss_mats) < self.MAX_CACHED:
+                self._diss_mats[h_s] = w
+        elif seen >= self.COMPILE_AFTER:
             fn = compile_quadratic(w)
-            if len(self._diss) < self.MAX_CACHED and self._seen.get(h_s, 0) >= 2:
-                self._diss[h_s] = fn
-        return fn(tuple(s) + tuple(u))
+            self._diss[h_s] = fn
+            return fn(tuple(s) + tuple(u))
+        z = np.asarray(tuple(s) + tuple(u), float)
+        return float(z @ w @ z)
+
+    def balance_fn(self, h_s: float) -> Callable | None:
+        """The compiled energy balance for a repeated step size, else None."""
+        fn = self._raw_balance.get(h_s)
+        if fn is not None:
+            return fn
+        h_raw = h_s
+        if h_s > 1e-9:
+            h_s = round(h_s, 15)
+        fn = self._balance.get(h_s)
+        if fn is None and self.balance_factory is not None and h_s in self._steps:
+            fn = self.balance_factory(dissipation_gramian(self.a, self.b, self.q, h_s))
+            self._balance[h_s] = fn
+        if fn is not None and len(self._raw_balance) < 4 * self.MAX_CACHED:
+            self._raw_balance[h_raw] = fn
+        return fn
 
     def derivative(self, s: Sequence[float], u: Sequence[float]) -> np.ndarray:
         """``A s + B u`` (numpy; for the comparison integrators)."""
@@ -221,4 +263,4 @@ class LinearMode:
         extremum of a switching function (one radian of the fastest mode)."""
         if self.omega_max_rad_s == 0.0:
             return 1
-        return max(1, math.ceil(h_s * self.omega_max_rad_s))
+        return max(1, math.ceil(h_s * self.omega_max_rad_s - 1e-9))

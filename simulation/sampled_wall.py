@@ -68,13 +68,12 @@ class SampledWall:
             f = p.force_max_n
         return f
 
-    def process(self, t_s: float, thimble_x_m: float) -> bool:
-        """Take a sample and/or apply a delayed force due at ``t_s``.
-
-        Returns True when the acting force changed.
+    def process(self, t_s: float, thimble_x_m: float, eps_s: float = 0.0) -> bool:
+        """Take a sample and/or apply a delayed force due at ``t_s`` (or
+        within ``eps_s`` after it). Returns True when the acting force changed.
         """
         changed = False
-        if t_s >= self.next_sample_s:
+        if t_s >= self.next_sample_s - eps_s:
             x = thimble_x_m
             for hook in self._hooks:
                 x = hook(x)
@@ -83,13 +82,13 @@ class SampledWall:
             self._x_prev = x
             self.computed_force_n = f
             self._k += 1
-            self.next_sample_s = self._k * self.period_s
+            self.next_sample_s = self._k / self.params.sample_rate_hz
             if self.delay_s == 0.0:
                 changed = f != self.force_n
                 self.force_n = f
             else:
                 self._pending.append((t_s + self.delay_s, f))
-        while self._pending and self._pending[0][0] <= t_s:
+        while self._pending and self._pending[0][0] <= t_s + eps_s:
             _, f = self._pending.popleft()
             changed = changed or f != self.force_n
             self.force_n = f

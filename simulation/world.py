@@ -44,9 +44,8 @@ import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
-from scipy.optimize import brentq
 
-from .events import SwitchFn, SwitchShape, find_first_event, make_shape
+from .events import SwitchFn, SwitchShape, find_first_event, make_shape, piece_maximum
 from .linear import LinearMode
 from .params import DrumParams, FingerParams, WorldParams, deg_to_m, m_to_deg
 from .sampled_wall import SampledWall
@@ -55,6 +54,9 @@ __all__ = ["MAX_ZERO_LENGTH_SWITCHES", "World", "build_mode"]
 
 XB, VB, XT, VT, XD, VD = range(6)
 MAX_ZERO_LENGTH_SWITCHES = 4
+#: breakpoints closer than this (s) are one instant (no picosecond slivers
+#: from grids that coincide up to rounding, e.g. k * 0.001 and k / 1000).
+TIME_EPS_S = 1e-12
 
 Intent = Callable[[float], tuple[float, float]]
 
@@ -118,7 +120,69 @@ def build_mode(
     mode = LinearMode(a, b, p, q, name)
     #: the 3x3 stiffness matrix over (bone, thimble, drum) positions, N/m.
     mode.stiffness = tuple(tuple(float(v) for v in row) for row in k)
+    mode.balance_factory = lambda w: _compile_balance(mode, w)
     return mode
+
+
+def _compile_balance(mode: LinearMode, w: np.ndarray) -> Callable:
+    """Unrolled ``(s0, s1, u) -> (imbalance, work, dissipated)`` for one step size.
+
+    The same arithmetic as :meth:`World._account`'s general path: coordinates
+    shifted to the step's start positions, ``us = u - K x0``, stored energy
+    ``z1^T P z1 / 2 - kinetic(v0)``, work ``us . dx``, dissipation
+    ``[v0; us]^T W [v0; us]`` (position rows of W drop out: they start at 0).
+    """
+    k = mode.stiffness
+    p = mode.p
+
+    def lin(terms: list[tuple[float, str]]) -> str:
+        kept = [f"{c!r}*{v}" for c, v in terms if c != 0.0]
+        return " + ".join(kept) if kept else "0.0"
+
+    lines = [
+        "def balance(s0, s1, u):",
+        "    xb0, vb0, xt0, vt0, xd0, vd0 = s0",
+        "    xb1, vb1, xt1, vt1, xd1, vd1 = s1",
+        "    u0, u1, u2 = u",
+        "    d0 = xb1 - xb0",
+        "    d1 = xt1 - xt0",
+        "    d2 = xd1 - xd0",
+    ]
+    x0 = ["xb0", "xt0", "xd0"]
+    for i in range(3):
+        lines.append(f"    us{i} = u{i} - ({lin([(k[i][j], x0[j]) for j in range(3)])})")
+    z1 = ["d0", "vb1", "d1", "vt1", "d2", "vd1"]
+    e1 = []
+    for i in range(6):
+        if p[i, i] != 0.0:
+            e1.append(f"{0.5 * float(p[i, i])!r}*{z1[i]}*{z1[i]}")
+        for j in range(i + 1, 6):
+            if p[i, j] != 0.0:
+                e1.append(f"{float(p[i, j])!r}*{z1[i]}*{z1[j]}")
+    e0 = [
+        f"{0.5 * float(p[i, i])!r}*{v}*{v}"
+        for i, v in ((1, "vb0"), (3, "vt0"), (5, "vd0"))
+        if p[i, i] != 0.0
+    ]
+    zd = {1: "vb0", 3: "vt0", 5: "vd0", 6: "us0", 7: "us1", 8: "us2"}
+    idx = sorted(zd)
+    dterms = []
+    for a_i, i in enumerate(idx):
+        if w[i, i] != 0.0:
+            dterms.append(f"{float(w[i, i])!r}*{zd[i]}*{zd[i]}")
+        for j in idx[a_i + 1 :]:
+            if w[i, j] != 0.0:
+                dterms.append(f"{2.0 * float(w[i, j])!r}*{zd[i]}*{zd[j]}")
+    lines += [
+        f"    e1 = {' + '.join(e1) or '0.0'}",
+        f"    e0 = {' + '.join(e0) or '0.0'}",
+        "    w = us0*d0 + us1*d1 + us2*d2",
+        f"    d = {' + '.join(dterms) or '0.0'}",
+        "    return e1 - e0 - w + d, w, d",
+    ]
+    namespace: dict = {}
+    exec(compile("\n".join(lines) + "\n", "<balance>", "exec"), namespace)  # noqa: S102
+    return namespace["balance"]
 
 
 class World:
@@ -138,6 +202,8 @@ class World:
         command_delay_s: delay before a drum command takes effect (relay).
         slew_limit_m_per_s: rate limit on the servo reference.
         actuator_lag_s: first-order lag (per command) on reference and force.
+        drum_force_hooks: ``world -> N`` extra force on the drum, evaluated on
+            the operator grid and held (e.g. cable friction).
     """
 
     def __init__(
@@ -153,6 +219,7 @@ class World:
         command_delay_s: float = 0.0,
         slew_limit_m_per_s: float = math.inf,
         actuator_lag_s: float = 0.0,
+        drum_force_hooks: Sequence[Callable[[World], float]] = (),
     ) -> None:
         self.params = params
         self.finger = params.finger
@@ -165,6 +232,8 @@ class World:
         self.command_delay_s = command_delay_s
         self.slew_limit_m_per_s = slew_limit_m_per_s
         self.actuator_lag_s = actuator_lag_s
+        self._drum_force_hooks = tuple(drum_force_hooks)
+        self._f_drum_extra = 0.0
         self.wall = (
             SampledWall(params.wall, self.radius_m, wall_measure_hooks, wall_extra_delay_s)
             if params.wall is not None
@@ -194,6 +263,10 @@ class World:
         self._f_bone = self.finger.hand_stiffness_n_per_m * x0
         self._k_op = 0
         self._next_op_s = 0.0
+        self._next_due_s = 0.0
+        self._wall_next_s = 0.0
+        self._k_h = self.finger.hand_stiffness_n_per_m
+        self._b_h = self.finger.hand_damping_n_s_per_m
         self._modes: dict[tuple[bool, str], LinearMode] = {}
         self._shapes: dict[tuple[str, str], SwitchShape] = {}
         # statistics
@@ -204,6 +277,10 @@ class World:
         self.energy_worst_piece_j = 0.0
         self.work_external_j = 0.0
         self.dissipated_j = 0.0
+        #: thimble position (m) when contact was first felt (drum onset or the
+        #: first non-zero wall force); None until then.
+        self.first_contact_m: float | None = None
+        self.first_contact_s: float | None = None
         self.peak_thimble_m = self.s[XT]
         self.peak_time_s = 0.0
         self._refresh()
@@ -234,9 +311,8 @@ class World:
 
     def _refresh_inputs(self) -> None:
         """Recompute the held inputs only (operator tick, wall force)."""
-        u = self._u
         wall_f = self.wall.force_n if self.wall is not None else 0.0
-        self._u = (self._f_bone, -wall_f, u[2])
+        self._u = (self._f_bone, -wall_f, self._f_drum_motor + self._f_drum_extra)
 
     def _refresh(self) -> None:
         """Recompute the mode, inputs and switching functions after any change."""
@@ -255,7 +331,8 @@ class World:
             f_d = 0.0
         if self.params.drum != "servo":
             f_d = 0.0
-        self._u = (self._f_bone, -wall_f, f_d)
+        self._f_drum_motor = f_d
+        self._u = (self._f_bone, -wall_f, f_d + self._f_drum_extra)
         fns: list[SwitchFn] = []
         if self._has_drum:
             if self.contact:
@@ -312,7 +389,10 @@ class World:
             raise ValueError(f"drum mode must be off/position/force, got {mode!r}")
         level = 1.0 if (mode == "force" and motor_on) else 0.0
         if self.command_delay_s > 0.0:
-            self._pending_cmds.append((self.t_s + self.command_delay_s, mode, target_m, level))
+            t_apply = self.t_s + self.command_delay_s
+            self._pending_cmds.append((t_apply, mode, target_m, level))
+            if t_apply < self._next_due_s:
+                self._next_due_s = t_apply
         else:
             self._apply_command(mode, target_m, level)
 
@@ -336,89 +416,111 @@ class World:
 
     # ----------------------------------------------------------------- inputs
     def _apply_due(self) -> None:
+        """Process everything due at ``t_s``; then set ``_next_due_s``."""
         t = self.t_s
+        te = t + TIME_EPS_S
         changed = False
-        if t >= self._next_op_s:
+        if te >= self._next_op_s:
             if self._intent is not None:
                 x_i, v_i = self._intent(t)
                 for hook in self._intent_hooks:
                     x_i, v_i = hook(t, x_i, v_i, self)
                 self._x_intent_m = x_i
-                fp = self.finger
-                self._f_bone = fp.hand_stiffness_n_per_m * x_i + fp.hand_damping_n_s_per_m * v_i
+                self._f_bone = self._k_h * x_i + self._b_h * v_i
+                changed = True
+            if self._drum_force_hooks:
+                self._f_drum_extra = sum(hook(self) for hook in self._drum_force_hooks)
                 changed = True
             self._k_op += 1
             self._next_op_s = self._k_op / self.params.operator_rate_hz
-        if self.wall is not None and t >= self.wall.next_time_s():
-            changed = self.wall.process(t, self.s[XT]) or changed
-        while self._pending_cmds and self._pending_cmds[0][0] <= t:
-            _, mode, target, level = self._pending_cmds.pop(0)
-            self._apply_command(mode, target, level)
+        nxt = self._next_op_s
+        wall = self.wall
+        if wall is not None:
+            if te >= self._wall_next_s:
+                changed = wall.process(t, self.s[XT], TIME_EPS_S) or changed
+                if self.first_contact_m is None and wall.force_n > 0.0:
+                    self.first_contact_m = self.s[XT]
+                    self.first_contact_s = t
+                self._wall_next_s = wall.next_time_s()
+            if self._wall_next_s < nxt:
+                nxt = self._wall_next_s
+        if self._pending_cmds:
+            while self._pending_cmds and self._pending_cmds[0][0] <= te:
+                _, mode, target, level = self._pending_cmds.pop(0)
+                self._apply_command(mode, target, level)
+            if self._pending_cmds and self._pending_cmds[0][0] < nxt:
+                nxt = self._pending_cmds[0][0]
+        self._next_due_s = nxt
         if changed:
             self._refresh_inputs()
-
-    def _next_break_s(self, t_end: float) -> float:
-        t_next = min(t_end, self._next_op_s)
-        if self.wall is not None:
-            t_next = min(t_next, self.wall.next_time_s())
-        if self._pending_cmds:
-            t_next = min(t_next, self._pending_cmds[0][0])
-        max_step = self.params.max_step_s
-        # cut by max_step only if that is clearly earlier (no sliver segments
-        # from rounding when the grids coincide)
-        t_cap = self.t_s + max_step
-        if t_cap < t_next - 1e-6 * max_step:
-            t_next = t_cap
-        return t_next
 
     # --------------------------------------------------------------- stepping
     def advance_to(self, t_end_s: float) -> None:
         """Advance the world exactly to ``t_end_s`` (s)."""
+        max_step = self.params.max_step_s
+        slack = 1e-6 * max_step
         while self.t_s < t_end_s:
-            self._apply_due()
-            t_next = self._next_break_s(t_end_s)
+            if self.t_s + TIME_EPS_S >= self._next_due_s:
+                self._apply_due()
+            t_next = self._next_due_s
+            if t_end_s < t_next:
+                t_next = t_end_s
+            # cut by max_step only if clearly earlier (no slivers from rounding
+            # when the grids coincide)
+            t_cap = self.t_s + max_step
+            if t_cap < t_next - slack:
+                t_next = t_cap
             if t_next <= self.t_s:
-                t_next = t_end_s if t_end_s > self.t_s else self.t_s
+                t_next = t_end_s
             self._segment(t_next)
             self.t_s = t_next
 
-    def _account(self, mode: LinearMode, s0: tuple, u: tuple, h: float, s1: tuple) -> None:
+    def _account(
+        self, mode: LinearMode, s0: tuple, u: tuple, h: float, s1: tuple, t0: float
+    ) -> None:
         if self.track_energy:
-            # Balance in coordinates shifted to the piece's start positions:
-            # the same linear physics with small numbers (no cancellation of
-            # 1e2 J spring energies about the origin).
-            dxb, dxt, dxd = s1[XB] - s0[XB], s1[XT] - s0[XT], s1[XD] - s0[XD]
-            k = mode.stiffness
-            xr = (s0[XB], s0[XT], s0[XD])
-            us = tuple(
-                u[i] - (k[i][0] * xr[0] + k[i][1] * xr[1] + k[i][2] * xr[2]) for i in range(3)
-            )
-            z0 = (0.0, s0[VB], 0.0, s0[VT], 0.0, s0[VD])
-            z1 = (dxb, s1[VB], dxt, s1[VT], dxd, s1[VD])
-            e0 = mode.energy(z0)
-            e1 = mode.energy(z1)
-            w = us[0] * dxb + us[1] * dxt + us[2] * dxd
-            d = mode.dissipated(z0, us, h)
-            imbalance = (e1 - e0) - w + d
-            self.energy_injected_j += imbalance
-            self.work_external_j += w
-            self.dissipated_j += d
-            if imbalance > self.energy_worst_piece_j:
-                self.energy_worst_piece_j = imbalance
+            fn = mode.balance_fn(h)
+            if fn is not None:
+                imbalance, w, d = fn(s0, s1, u)
+                self.energy_injected_j += imbalance
+                self.work_external_j += w
+                self.dissipated_j += d
+                if imbalance > self.energy_worst_piece_j:
+                    self.energy_worst_piece_j = imbalance
+            else:
+                self._account_energy(mode, s0, u, h, s1)
         if self.track_peak:
             if s1[XT] > self.peak_thimble_m:
                 self.peak_thimble_m = s1[XT]
-                self.peak_time_s = self.t_s + h
-            if s0[VT] > 0.0 and s1[VT] < 0.0:
+                self.peak_time_s = t0 + h
+            if (s0[VT] > 0.0 and s1[VT] < 0.0) or (
+                mode.omega_max_rad_s * h > 1.0 and (s0[VT] > 0.0 or s1[VT] < 0.0)
+            ):
+                found = piece_maximum(mode, s0, u, h, s1, XT, VT, self.peak_thimble_m)
+                if found is not None:
+                    self.peak_thimble_m = found[0]
+                    self.peak_time_s = t0 + found[1]
 
-                def vt(tau: float) -> float:
-                    return mode.state_at(s0, u, tau)[VT]
-
-                tau = brentq(vt, 0.0, h, xtol=1e-15)
-                x = mode.state_at(s0, u, tau)[XT]
-                if x > self.peak_thimble_m:
-                    self.peak_thimble_m = x
-                    self.peak_time_s = self.t_s + tau
+    def _account_energy(self, mode: LinearMode, s0: tuple, u: tuple, h: float, s1: tuple) -> None:
+        # Balance in coordinates shifted to the piece's start positions:
+        # the same linear physics with small numbers (no cancellation of
+        # 1e2 J spring energies about the origin).
+        dxb, dxt, dxd = s1[XB] - s0[XB], s1[XT] - s0[XT], s1[XD] - s0[XD]
+        k = mode.stiffness
+        xr = (s0[XB], s0[XT], s0[XD])
+        us = tuple(u[i] - (k[i][0] * xr[0] + k[i][1] * xr[1] + k[i][2] * xr[2]) for i in range(3))
+        z0 = (0.0, s0[VB], 0.0, s0[VT], 0.0, s0[VD])
+        z1 = (dxb, s1[VB], dxt, s1[VT], dxd, s1[VD])
+        e0 = mode.energy(z0)
+        e1 = mode.energy(z1)
+        w = us[0] * dxb + us[1] * dxt + us[2] * dxd
+        d = mode.dissipated(z0, us, h)
+        imbalance = (e1 - e0) - w + d
+        self.energy_injected_j += imbalance
+        self.work_external_j += w
+        self.dissipated_j += d
+        if imbalance > self.energy_worst_piece_j:
+            self.energy_worst_piece_j = imbalance
 
     def _segment(self, t_end: float) -> None:
         s = self.s
@@ -436,12 +538,12 @@ class World:
             fns = [f for f in self._fns if f.tag not in ignored] if ignored else self._fns
             ev = find_first_event(mode, s, u, h, s1, fns) if fns else None
             if ev is None or ev[0] >= h:
-                self._account(mode, s, u, h, s1)
+                self._account(mode, s, u, h, s1, t)
                 s = s1
                 break
             tau, fn = ev
             s_ev = mode.state_at(s, u, tau) if tau > 0.0 else s
-            self._account(mode, s, u, tau, s_ev)
+            self._account(mode, s, u, tau, s_ev, t)
             s = s_ev
             self.s = s
             t = t + tau
@@ -451,6 +553,9 @@ class World:
                 ignored.add(fn.tag)
                 self.sticks += 1
                 continue
+            if fn.tag == "onset" and self.first_contact_m is None:
+                self.first_contact_m = s[XT]
+                self.first_contact_s = t
             self._switch(fn.tag)
         self.s = s
 
@@ -497,6 +602,14 @@ class World:
         """Total force the device applies to the finger (N, toward extension)."""
         wall = self.wall.force_n if self.wall is not None else 0.0
         return self.contact_force_n() + wall
+
+    def drum_motor_force_n(self) -> float:
+        """The motor's force on the drum now (N; servo, saturated or PWM)."""
+        if self.params.drum != "servo":
+            return 0.0
+        if self.drum_mode == "position" and self._sigma == 0:
+            return self._servo_force_linear()
+        return self._f_drum_motor
 
     def stored_energy_j(self) -> float:
         return self.mode().energy(self.s)

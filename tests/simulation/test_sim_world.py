@@ -51,9 +51,7 @@ def fixed_wall_world(
         max_step_s=max_step_s,
     )
     stop = min(surface_deg + 30.0, 200.0) if speed_deg_s > 0 else surface_deg - 30.0
-    return World(
-        params, ramp(start_deg, speed_deg_s, stop), track_energy=True, track_peak=True
-    )
+    return World(params, ramp(start_deg, speed_deg_s, stop), track_energy=True, track_peak=True)
 
 
 def energy_tol(world: World) -> float:

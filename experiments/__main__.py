@@ -1,0 +1,32 @@
+"""``python -m experiments SUBCOMMAND ...``: a small dispatcher.
+
+Each subcommand is a module exposing ``add_arguments(parser)`` and
+``run_from_args(args) -> int``; add one by adding a line to
+:data:`SUBCOMMANDS` (modules are imported only when their subcommand runs,
+except for building ``--help``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+
+#: subcommand -> (module, one-line help)
+SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    "run": ("experiments.run_scene", "run a scene file offline and report JSON"),
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m experiments")
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name, (module_name, help_text) in SUBCOMMANDS.items():
+        p = sub.add_parser(name, help=help_text)
+        p.set_defaults(_module=module_name)
+        importlib.import_module(module_name).add_arguments(p)
+    args = parser.parse_args(argv)
+    return int(importlib.import_module(args._module).run_from_args(args))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,172 @@
+"""``python -m experiments run SCENE.toml``: run one scene offline, report JSON.
+
+Rules of this module: it builds the scene's :class:`SimulatedDevice`, runs it
+for the scene's duration in lockstep (one cycle per ``1 / record_rate_hz``),
+and measures what the source measures. It never reads ``../shared``.
+
+**The controller hook.** A scene names its controller (``scene.controller``).
+``"none"`` runs the world as it is (a fixed drum, a drum held at
+``world.drum_target_deg``, or a sampled virtual wall). To plug in a haptic_pc
+controller, register a factory::
+
+    from experiments.run_scene import register_controller
+
+    def make_decaff_a(scene, device):          # -> callable(SensorReading) -> ActuatorCommand
+        ...
+    register_controller("decaff_a", make_decaff_a)
+
+Each cycle then does ``reading = device.read(t)``,
+``cmd = controller(reading)``, ``device.write(checked_command(cmd, ...))`` —
+see :func:`drive`. A controller that talks to vr_pc through a link brings
+the link (e.g. ``haptic_pc.lockstep.run_lockstep``) inside its factory's
+callable; :func:`drive` only needs ``(device, controller)``.
+
+JSON keys: ``peak_penetration_deg`` (true peak between samples, past the
+surface, >= 0), ``contact_error_deg`` (first-contact position minus surface;
+null without contact), ``oscillation_deg`` (max - min of the last 10 finger
+positions), ``peak_force_n``, ``energy_injected_j`` (energy the integrator
+added beyond the work of the modelled forces), ``finite``, ``sim_seconds``,
+``wall_seconds``, and ``real_time_factor``, ``events``, ``segments``,
+``sticks``, ``scene``, ``controller``, ``effects``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from haptic_pc.device import ActuatorCommand, SensorReading, checked_command
+from simulation import SimulatedDevice
+from simulation.params import m_to_deg
+from simulation.scene import KNOWN_CONTROLLERS, Scene, SceneError, load_scene
+
+__all__ = ["CONTROLLERS", "drive", "main", "register_controller", "run_scene"]
+
+Controller = Callable[[SensorReading], ActuatorCommand]
+ControllerFactory = Callable[[Scene, SimulatedDevice], Controller | None]
+
+
+def _no_controller(_scene: Scene, _device: SimulatedDevice) -> None:
+    return None
+
+
+#: name -> factory(scene, device) returning a controller (or None: no commands).
+CONTROLLERS: dict[str, ControllerFactory] = {"none": _no_controller}
+
+
+def register_controller(name: str, factory: ControllerFactory) -> None:
+    """Make ``scene.controller = name`` run ``factory(scene, device)``'s controller."""
+    CONTROLLERS[name] = factory
+    if name not in KNOWN_CONTROLLERS:
+        KNOWN_CONTROLLERS.append(name)
+
+
+def drive(
+    device: SimulatedDevice,
+    controller: Controller | None,
+    *,
+    duration_s: float,
+    rate_hz: float,
+    on_cycle: Callable[[int, SensorReading], None] | None = None,
+) -> int:
+    """Lockstep: cycle k reads the device at ``k / rate_hz``, asks the
+    controller (if any), writes the checked command. Returns the cycle count."""
+    n = int(math.floor(duration_s * rate_hz + 1e-9))
+    for k in range(1, n + 1):
+        reading = device.read(k / rate_hz)
+        if controller is not None:
+            cmd = controller(reading)
+            device.write(
+                checked_command(cmd, servo_min_v=device.servo_min_v, servo_max_v=device.servo_max_v)
+            )
+        if on_cycle is not None:
+            on_cycle(k, reading)
+    return n
+
+
+def run_scene(scene: Scene) -> dict[str, Any]:
+    """Run ``scene`` and return the report (see the module docstring)."""
+    t0 = time.perf_counter()
+    device = scene.build_device(track_peak=True, track_energy=True)
+    world = device.world
+    controller = CONTROLLERS[scene.controller](scene, device)
+    finger_deg: list[float] = []
+    peak_force = [0.0]
+
+    def record(_k: int, _reading: SensorReading) -> None:
+        finger_deg.append(world.finger_deg)
+        f = world.finger_force_n()
+        if f > peak_force[0]:
+            peak_force[0] = f
+
+    drive(
+        device,
+        controller,
+        duration_s=scene.duration_s,
+        rate_hz=scene.record_rate_hz,
+        on_cycle=record,
+    )
+    wall_s = time.perf_counter() - t0
+    r = world.radius_m
+    surface = scene.surface_deg
+    peak_deg = m_to_deg(world.peak_thimble_m, r)
+    last = finger_deg[-10:] or [world.finger_deg]
+    first = world.first_contact_m
+    finite = all(math.isfinite(v) for v in world.s) and all(math.isfinite(v) for v in finger_deg)
+    return {
+        "scene": scene.name,
+        "controller": scene.controller,
+        "effects": sorted(scene.effects),
+        "peak_penetration_deg": max(0.0, peak_deg - surface),
+        "contact_error_deg": None if first is None else m_to_deg(first, r) - surface,
+        "oscillation_deg": max(last) - min(last),
+        "peak_force_n": peak_force[0],
+        "energy_injected_j": world.energy_injected_j,
+        "finite": finite,
+        "sim_seconds": world.t_s,
+        "wall_seconds": wall_s,
+        "real_time_factor": world.t_s / wall_s if wall_s > 0 else math.inf,
+        "events": world.n_events,
+        "segments": world.n_segments,
+        "sticks": world.sticks,
+    }
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scene", type=Path, help="scene file (TOML)")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scene value by its dotted key (repeatable), e.g. wall.stiffness_n_per_m=71.42",
+    )
+    parser.add_argument("--json", dest="json_out", type=Path, help="write the report here")
+
+
+def run_from_args(args: argparse.Namespace) -> int:
+    try:
+        scene = load_scene(args.scene, args.overrides)
+    except SceneError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    report = run_scene(scene)
+    text = json.dumps(report, indent=2)
+    if args.json_out is not None:
+        args.json_out.parent.mkdir(parents=True, exist_ok=True)
+        args.json_out.write_text(text + "\n")
+    print(text)
+    return 0 if report["finite"] else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="experiments-run")
+    add_arguments(parser)
+    return run_from_args(parser.parse_args(argv))
