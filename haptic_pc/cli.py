@@ -407,7 +407,7 @@ def _run(args: argparse.Namespace, err: TextIO) -> int:
                     from .simulated import simulated_calibration
 
                     _say("calibrating with the simulated operator (scripted) ...", err)
-                    cal = simulated_calibration(finger_s=1.0, sweep_s=1.0)
+                    cal = simulated_calibration()
                 elif how == "interactive":
                     cal = calibrate_interactive(device)
                 else:

@@ -195,6 +195,12 @@ class DecaffA(Controller):
     * When alpha grows past alpha_star again the latch is released (back to
       eq. 3.2). A force code with no latch (the finger was already inside
       when the first command came) latches at ``beta_sent``.
+    * ``F = 0 %`` is position control (the last degree before the surface)
+      only while the finger is within ``hold_tolerance_deg`` of gamma*. Deep
+      in a soft surface, ``F = 0 %`` means the display's damping cancels its
+      spring while the finger backs out; holding gamma* there would drive the
+      finger out at the servo's full force, so it is force control at 0 %.
+      (The source does not distinguish the two cases.)
     """
 
     name = "decaff-a"
@@ -205,10 +211,12 @@ class DecaffA(Controller):
         alpha_max_deg: float = ALPHA_MAX_DEG,
         *,
         use_sent_beta: bool = True,
+        hold_tolerance_deg: float = 1.0,
     ) -> None:
         self.alpha_max_deg = _check_deg("alpha_max", alpha_max_deg, 1.0, ALPHA_MAX_DEG)
         self.alpha_star_deg = _check_deg("alpha_star", alpha_star_deg, 0.0, self.alpha_max_deg)
         self.use_sent_beta = use_sent_beta
+        self.hold_tolerance_deg = _check_deg("hold_tolerance", hold_tolerance_deg, 0.0, 180.0)
         self.reset()
 
     def reset(self) -> None:
@@ -247,6 +255,8 @@ class DecaffA(Controller):
             target = self.latched_deg if self.latched_deg is not None else finger.beta_deg
             return ControlOutput(ControlMode.FORCE, target, f / 100.0)
         if self.latched_deg is not None:
+            if f == 0 and finger.beta_deg > self.latched_deg + self.hold_tolerance_deg:
+                return ControlOutput(ControlMode.FORCE, self.latched_deg, 0.0)
             return ControlOutput(ControlMode.HOLD, self.latched_deg)
         a = self._alpha
         if a is None or a >= self.alpha_max_deg:
@@ -272,6 +282,8 @@ class DecaffB(Controller):
       (eq. 5.4); PWM at ``Phi = F / 100`` for ``0 < F < 100`` (eq. 5.3).
     * An analog alpha code (a DECAFF-A display) counts as occupied when
       ``alpha <= alpha_star``.
+    * ``F = 0 %`` with the finger more than ``hold_tolerance_deg`` past
+      gamma* is force control at 0 %, as in :class:`DecaffA`.
     """
 
     name = "decaff-b"
@@ -283,10 +295,12 @@ class DecaffB(Controller):
         alpha_max_deg: float = ALPHA_MAX_DEG,
         *,
         half_sample_correction: bool = True,
+        hold_tolerance_deg: float = 1.0,
     ) -> None:
         self.alpha_max_deg = _check_deg("alpha_max", alpha_max_deg, 1.0, ALPHA_MAX_DEG)
         self.alpha_star_deg = _check_deg("alpha_star", alpha_star_deg, 0.0, self.alpha_max_deg)
         self.half_sample_correction = half_sample_correction
+        self.hold_tolerance_deg = _check_deg("hold_tolerance", hold_tolerance_deg, 0.0, 180.0)
         self.reset()
 
     def reset(self) -> None:
@@ -337,6 +351,8 @@ class DecaffB(Controller):
         f = self._last.force
         if f is not None and 0 < f < 100:
             return ControlOutput(ControlMode.FORCE, self.latched_deg, f / 100.0)
+        if f == 0 and finger.beta_deg > self.latched_deg + self.hold_tolerance_deg:
+            return ControlOutput(ControlMode.FORCE, self.latched_deg, 0.0)
         return ControlOutput(ControlMode.HOLD, self.latched_deg)
 
 

@@ -75,3 +75,11 @@ def scripted_device() -> type[ScriptedDevice]:
 def nominal_cal() -> Calibration:
     """Both pots linear, 0..5 V for 0..180 deg."""
     return Calibration.nominal(0.0, V_MAX)
+
+
+@pytest.fixture(scope="session")
+def sim_calibration() -> Calibration:
+    """The scripted calibration recorded once against the simulated operator (about 1 s)."""
+    from haptic_pc.simulated import simulated_calibration
+
+    return simulated_calibration()

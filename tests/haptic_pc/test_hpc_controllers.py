@@ -44,6 +44,9 @@ DECAFF_A_TABLE = [
     ("rigid contact", Force(100), 61.0, 61.0, ControlMode.HOLD, 60.5, 0.0),
     # eq. 3.6 / 3.8: soft contact -> PWM at F / 100
     ("soft contact", Force(37), 62.0, 62.0, ControlMode.FORCE, 60.5, 0.37),
+    # F = 0 deep inside a soft surface (damping cancels the spring): force control at 0
+    ("deep, F = 0", Force(0), 75.0, 74.0, ControlMode.FORCE, 60.5, 0.0),
+    ("deep, F = 100", Force(100), 74.0, 73.0, ControlMode.HOLD, 60.5, 0.0),
     ("back to hold", PreContact(5), 55.0, 54.0, ControlMode.HOLD, 60.5, 0.0),
     # release: alpha grows past alpha* again
     ("release", PreContact(35), 25.0, 24.0, ControlMode.FREE, 60.0, 0.0),
@@ -98,6 +101,7 @@ DECAFF_B_TABLE = [
     (Force(0), 59.5, 50.0, ControlMode.HOLD, 59.0, 0.0),  # eq. 5.4
     (Force(100), 60.0, 0.0, ControlMode.HOLD, 59.0, 0.0),  # eq. 5.4
     (Force(42), 60.0, 0.0, ControlMode.FORCE, 59.0, 0.42),  # eq. 5.3
+    (Force(0), 70.0, -20.0, ControlMode.FORCE, 59.0, 0.0),  # deep inside: not a hold
     (OCC, 55.0, -50.0, ControlMode.HOLD, 59.0, 0.0),
     (EMPTY, 45.0, -50.0, ControlMode.FREE, 45.0 + 50, 0.0),  # released
     (OCC, 50.0, 0.0, ControlMode.HOLD, 60.0, 0.0),  # re-latch, no velocity
