@@ -119,6 +119,12 @@ def build_parser() -> argparse.ArgumentParser:
         "names fast_grasp, slow_approach, tapping, press_and_hold, edge_sweep); default grasp",
     )
     dev.add_argument(
+        "--scene",
+        metavar="FILE",
+        help="simulated device from a scene file (TOML: world, operator, effects, foot "
+        "switch); overrides --operator",
+    )
+    dev.add_argument(
         "--operator-param",
         type=_key_value,
         action="append",
@@ -374,6 +380,8 @@ def _run(args: argparse.Namespace, err: TextIO) -> int:
     options: dict[str, object] = {}
     if args.device == "simulated":
         options = {"operator": args.operator, "operator_params": dict(args.operator_param)}
+        if args.scene:
+            options["scene"] = args.scene
     elif args.device == "replay":
         if not args.replay_log:
             _say("error: --device replay needs --replay-log FILE", err)

@@ -58,6 +58,8 @@ def _start_deg(script: OperatorScript) -> float:
 def open_simulated(
     operator: str | OperatorScript = "grasp",
     *,
+    scene: str | None = None,
+    scene_overrides: tuple[str, ...] = (),
     operator_params: dict[str, float] | None = None,
     world_params: WorldParams | None = None,
     foot_switch: Callable[[float], bool] | None = None,
@@ -68,8 +70,15 @@ def open_simulated(
 
     ``world_options`` go to :class:`simulation.world.World` (effects such as
     ``actuator_lag_s``, ``slew_limit_m_per_s``). The finger starts at the
-    script's start angle with the drum retracted.
+    script's start angle with the drum retracted. With ``scene`` (a TOML
+    file, :func:`simulation.scene.load_scene`, with ``scene_overrides`` as
+    ``KEY=VALUE``) the scene's world, operator, effects and foot switch are
+    used instead and ``operator`` is ignored.
     """
+    if scene is not None:
+        from simulation.scene import load_scene
+
+        return load_scene(scene, scene_overrides).build_device(**world_options)
     script = (
         operator
         if isinstance(operator, OperatorScript)

@@ -1,0 +1,156 @@
+"""haptic-pc as a program: --help, exit codes, READY, a full run against vr-pc on socat ptys."""
+
+from __future__ import annotations
+
+import csv
+import json
+import signal
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from haptic_pc.cli import build_parser, main
+
+HAPTIC = [sys.executable, "-m", "haptic_pc"]
+VR = [sys.executable, "-m", "vr_pc"]
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_help_is_complete(capsys) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["--help"])
+    assert exc.value.code == 0
+    text = capsys.readouterr().out
+    for flag in (
+        "--port", "--controller", "--rate", "--exchange-hz", "--exchange-every", "--operator",
+        "--seconds", "--log", "--watchdog", "--foot-switch", "--calibration", "--calibrate",
+        "--pwm", "--device", "--replay-log", "--scene", "--max-force-percent", "--keys",
+        "decaff-a", "decaff-b", "traditional", "braking-pulse", "passivity", "exit codes",
+    ):  # fmt: skip
+        assert flag in text, flag
+
+
+def test_exchange_options_are_exclusive_and_validated(capsys) -> None:
+    p = build_parser()
+    for argv in (
+        ["--port", "x", "--exchange-hz", "29", "--exchange-every", "10"],
+        ["--port", "x", "--rate", "0"],
+        ["--port", "x", "--controller", "pid"],
+        ["--rate", "1000"],
+    ):
+        with pytest.raises(SystemExit) as exc:
+            p.parse_args(argv)
+        assert exc.value.code == 2
+
+
+def test_configuration_errors_exit_2_with_a_message(capsys, tmp_path) -> None:
+    assert main(["--port", "x", "--foot-switch", "soon:up"]) == 2
+    assert "foot switch event" in capsys.readouterr().err
+    assert main(["--port", "x", "--device", "replay"]) == 2
+    assert "--replay-log" in capsys.readouterr().err
+    bad = tmp_path / "cal.json"
+    bad.write_text(
+        '{"format": "decaff-haptic-calibration", "version": 1, '
+        '"finger": {"v_low": 1.0, "v_high": 1.0}, "drum": {"angles_deg": [0, 180], '
+        '"volts": [0, 5]}}'
+    )
+    assert main(["--port", "x", "--calibration", str(bad)]) == 2
+    assert "calibration refused" in capsys.readouterr().err
+
+
+def test_unavailable_port_exits_3_with_a_message(capsys, tmp_path) -> None:
+    rc = main(["--port", str(tmp_path / "no-such-tty"), "--calibrate", "nominal"])
+    assert rc == 3
+    assert "cannot open serial port" in capsys.readouterr().err
+
+
+@pytest.mark.integration
+def test_no_peer_handshake_timeout_exits_4(socat_pair, spawn) -> None:
+    a, _ = socat_pair
+    child = spawn([*HAPTIC, "--port", a, "--calibrate", "nominal", "--handshake-timeout", "0.5"])
+    child.wait_for_line("READY ", timeout_s=30)
+    assert child.wait(30) == 4
+    assert "no HELLO_ACK" in child.stderr()
+
+
+@pytest.mark.integration
+def test_full_run_against_vr_pc(socat_pair, spawn, tmp_path) -> None:
+    a, b = socat_pair
+    vr = spawn(
+        [*VR, "--port", b, "--surface", "60", "--stiffness", "7142", "--damping", "650",
+         "--no-window"],
+        name="vr",
+    )  # fmt: skip
+    vr.wait_for_line("READY", timeout_s=30)
+    log = tmp_path / "run.csv"
+    cal = tmp_path / "cal.json"
+    hp = spawn(
+        [*HAPTIC, "--port", a, "--controller", "decaff-a", "--operator", "slow",
+         "--operator-param", "speed_deg_s=200", "--operator-param", "target_deg=90",
+         "--exchange-hz", "29", "--seconds", "1.5", "--log", str(log),
+         "--save-calibration", str(cal), "--report-every", "0.5"],
+        name="haptic",
+    )  # fmt: skip
+    ready = hp.wait_for_line("READY ", timeout_s=60)
+    assert "controller=decaff-a" in ready and "exchange_every=34" in ready
+    assert hp.wait(60) == 0, hp.stderr()
+    stats = json.loads(hp.wait_for_line("STATS ").removeprefix("STATS "))
+    assert stats["cycles"] == 1500 and stats["exit_code"] == 0 and stats["invalid_bytes"] == 0
+    assert "rate" in hp.stderr() and "p99" in hp.stderr()
+    rows = list(csv.DictReader(open(log)))
+    assert len(rows) == 1500
+    assert rows[0].keys() >= {"t_s", "beta_deg", "drum_deg", "force_pct", "motor_on"}
+    held = [r for r in rows if r["mode"] == "hold"]
+    assert held, "DECAFF-A never latched the surface"
+    assert max(float(r["beta_deg"]) for r in rows) <= 62.0  # stopped at the wall
+    assert json.loads(cal.read_text())["source"] == "scripted"
+    # replay the recorded run, with the same calibration, against the same peer
+    hp2 = spawn(
+        [*HAPTIC, "--port", a, "--device", "replay", "--replay-log", str(log),
+         "--calibration", str(cal), "--seconds", "0"],
+        name="replay",
+    )  # fmt: skip
+    hp2.wait_for_line("READY ", timeout_s=30)
+    assert hp2.wait(60) == 0, hp2.stderr()
+    assert "replay of run.csv ended" in hp2.stderr()
+
+
+def _wait_for_progress(child, timeout_s: float = 20.0) -> None:
+    """Until the loop has printed a progress line (it is running)."""
+    deadline = time.monotonic() + timeout_s
+    while "rate " not in child.stderr():
+        assert time.monotonic() < deadline, child.stderr()
+        time.sleep(0.05)
+
+
+@pytest.mark.integration
+def test_sigterm_is_a_clean_stop(socat_pair, spawn) -> None:
+    a, b = socat_pair
+    vr = spawn([*VR, "--port", b, "--surface", "60", "--no-window"], name="vr")
+    vr.wait_for_line("READY", timeout_s=30)
+    hp = spawn([*HAPTIC, "--port", a, "--calibrate", "nominal", "--seconds", "0",
+                "--report-every", "0.2"], name="haptic")  # fmt: skip
+    hp.wait_for_line("READY ", timeout_s=30)
+    _wait_for_progress(hp)
+    hp.signal(signal.SIGTERM)
+    assert hp.wait(20) == 0
+    assert "stopped by SIGTERM" in hp.stderr()
+    assert json.loads(hp.wait_for_line("STATS ").removeprefix("STATS "))["exit_code"] == 0
+
+
+@pytest.mark.integration
+def test_link_loss_exits_3_with_a_message(spawn, tmp_path) -> None:
+    a, b = str(tmp_path / "ttyA"), str(tmp_path / "ttyB")
+    socat = spawn(["bash", str(REPO / "tools" / "socat_pair.sh"), a, b], name="socat")
+    socat.wait_for_line("PAIR ", timeout_s=10)
+    vr = spawn([*VR, "--port", b, "--surface", "60", "--no-window"], name="vr")
+    vr.wait_for_line("READY", timeout_s=30)
+    hp = spawn([*HAPTIC, "--port", a, "--calibrate", "nominal", "--seconds", "0",
+                "--report-every", "0.2"], name="haptic")  # fmt: skip
+    hp.wait_for_line("READY ", timeout_s=30)
+    _wait_for_progress(hp)
+    socat.stop()  # the cable is pulled
+    assert hp.wait(20) == 3
+    assert "link lost" in hp.stderr()

@@ -1,0 +1,230 @@
+"""The real-time loop over an in-memory link, the CSV log, and the replay backend."""
+
+from __future__ import annotations
+
+import csv
+import signal
+import sys
+import threading
+
+import pytest
+
+import protocol
+from haptic_pc.controllers import make_controller
+from haptic_pc.core import CoreConfig, HapticCore
+from haptic_pc.cycle_log import COLUMNS, CycleLog
+from haptic_pc.device import EndOfInput
+from haptic_pc.loop import InputOverrides, LoopStats, RealTimeLoop, parse_foot_switch_script
+from haptic_pc.replay import ReplayDevice, ReplayError
+from shared.endpoint import Endpoint
+from shared.link import LinkLost, memory_link_pair
+from vr_pc.contact_model import ContactModel, Surface
+
+
+def responder(link, model: ContactModel, stop: threading.Event) -> None:
+    """vr_pc's job in miniature: answer every byte at once."""
+    t = 0.0
+    while not stop.is_set():
+        try:
+            data = link.receive(0.01)
+        except LinkLost:
+            return
+        for b in data:
+            t += 1e-3
+            reply = model.respond(b, t)
+            if reply is not None:
+                link.send(reply)
+
+
+def approach(t: float) -> float:
+    return min(20.0 + 300.0 * max(t - 0.1, 0.0), 90.0)
+
+
+def test_loop_runs_fixed_cycle_count_exchanges_and_logs(tmp_path, scripted_device, nominal_cal):
+    a, b = memory_link_pair()
+    stop = threading.Event()
+    th = threading.Thread(target=responder, args=(b, ContactModel(Surface(60, 7142, 650)), stop))
+    th.start()
+    try:
+        ep = Endpoint(a, protocol.decode_command)
+        ep.initiate_handshake(2.0)
+        core = HapticCore(
+            nominal_cal, make_controller("decaff-a"), config=CoreConfig(exchange_every=10)
+        )
+        log_path = tmp_path / "run.csv"
+        messages = []
+        with CycleLog(log_path) as log:
+            loop = RealTimeLoop(
+                core,
+                scripted_device(approach),
+                ep,
+                seconds=0.4,
+                log=log,
+                report_every_s=0.1,
+                out=sys.stderr,
+                on_cycle=lambda r: messages.extend(r.events),
+            )
+            outcome = loop.run()
+    finally:
+        stop.set()
+        th.join(2)
+    assert outcome.exit_code == 0 and outcome.reason == "finished"
+    st = outcome.stats
+    assert st.cycles == 400  # a fixed number of cycles, whatever the timing
+    assert st.work_p50_s <= st.work_p99_s <= st.work_max_s
+    assert 0 <= st.missed <= st.cycles
+    assert any("armed" in m for m in messages)
+    rows = list(csv.DictReader(open(log_path)))
+    assert len(rows) == 400 and tuple(rows[0]) == COLUMNS
+    assert {r["mode"] for r in rows} >= {"free", "hold"}
+    sent = [r for r in rows if r["report_byte"]]
+    assert 30 <= len(sent) <= 50  # every 10th cycle
+    assert max(float(r["beta_deg"]) for r in rows) <= 61.0  # the kinematic drum held it
+
+
+def test_loop_stops_on_request_and_on_link_loss(scripted_device, nominal_cal):
+    a, b = memory_link_pair()
+    core = HapticCore(nominal_cal, make_controller("traditional"))
+    loop = RealTimeLoop(core, scripted_device(lambda t: 30.0), Endpoint(a, protocol.decode_command))
+    loop.request_stop("test says stop")
+    assert loop.run().reason == "test says stop"
+    b.close()
+    loop = RealTimeLoop(core, scripted_device(lambda t: 30.0), Endpoint(a, protocol.decode_command))
+    out = loop.run()
+    assert out.exit_code == 3 and out.reason.startswith("link lost")
+
+
+def test_input_overrides_and_foot_switch_script(scripted_device, nominal_cal):
+    script = parse_foot_switch_script("0.5:up, 1.0:down")
+    assert script == [(0.5, False), (1.0, True)]
+    ov = InputOverrides(foot_switch_script=script)
+    dev = scripted_device(lambda t: 30.0)
+    assert ov.apply(dev.read(0.2)).foot_switch_pressed
+    assert not ov.apply(dev.read(0.7)).foot_switch_pressed
+    assert ov.apply(dev.read(1.2)).foot_switch_pressed
+    ov.kill = True
+    assert ov.apply(dev.read(1.3)).kill
+    for bad in ("1.0", "x:up", "-1:up", "1:sideways"):
+        with pytest.raises(ValueError):
+            parse_foot_switch_script(bad)
+
+
+def test_loop_stats_summary():
+    import numpy as np
+
+    st = LoopStats.from_samples(np.array([1e-4, 2e-4, 3e-4, 1e-3]), 0.004, 1, 0)
+    assert st.achieved_hz == pytest.approx(1000.0) and st.missed_fraction == 0.25
+    assert "missed 1 (25.00 %)" in st.summary() and st.to_dict()["cycles"] == 4
+
+
+def _record(tmp_path, scripted_device, nominal_cal, n=300):
+    core = HapticCore(nominal_cal, make_controller("decaff-a"))
+    dev = scripted_device(approach, foot=lambda t: t < 0.2)
+    path = tmp_path / "rec.csv"
+    with CycleLog(path) as log:
+        for k in range(n):
+            r = dev.read(k * 1e-3)
+            res = core.cycle(r, [protocol.PreContact(40)] if k == 1 else [])
+            dev.write(res.command)
+            log.write(r, res)
+    return path
+
+
+def test_log_rows_reach_the_file_as_they_are_written(tmp_path, nominal_cal):
+    from haptic_pc.device import SensorReading
+
+    core = HapticCore(nominal_cal, make_controller("decaff-a"))
+    path = tmp_path / "live.csv"
+    log = CycleLog(path)
+    for k in range(5):
+        r = SensorReading(k * 1e-3, 1.0, 2.0)
+        log.write(r, core.cycle(r))
+        # read back through a separate handle while the log is still open
+        assert path.read_text().count("\n") == k + 2
+    log.close()
+
+
+def test_log_survives_sigkill_losing_at_most_the_last_row(tmp_path, spawn):
+    path = tmp_path / "killed.csv"
+    code = f"""
+import sys, time
+from haptic_pc.calibration import Calibration
+from haptic_pc.controllers import make_controller
+from haptic_pc.core import HapticCore
+from haptic_pc.cycle_log import CycleLog
+from haptic_pc.device import SensorReading
+core = HapticCore(Calibration.nominal(), make_controller("decaff-a"))
+log = CycleLog({str(path)!r})
+k = 0
+while True:
+    r = SensorReading(k * 1e-3, 1.0, 2.0)
+    log.write(r, core.cycle(r))
+    k += 1
+    if k == 200:
+        print("ROWS 200", flush=True)
+    time.sleep(0.0005)
+"""
+    child = spawn([sys.executable, "-c", code], name="logger")
+    child.wait_for_line("ROWS 200", timeout_s=30)
+    child.signal(signal.SIGKILL)
+    child.wait(10)
+    lines = path.read_text().splitlines()
+    assert len(lines) >= 201  # header + every row written before the kill
+    complete = [ln for ln in lines[1:] if ln.count(",") == len(COLUMNS) - 1]
+    assert len(complete) >= len(lines) - 2  # at most the last row is partial
+
+
+def test_replay_serves_the_recorded_readings(tmp_path, scripted_device, nominal_cal):
+    path = _record(tmp_path, scripted_device, nominal_cal)
+    rows = list(csv.DictReader(open(path)))
+    dev = ReplayDevice(path)
+    assert len(dev) == 300 and dev.name == "replay"
+    for k in (0, 57, 150, 299):
+        r = dev.read(k * 1e-3)
+        assert r.finger_pot_v == pytest.approx(float(rows[k]["finger_pot_v"]), abs=1e-5)
+        assert r.foot_switch_pressed == (rows[k]["foot_switch"] == "1")
+    assert not dev.read(0.25).foot_switch_pressed
+    with pytest.raises(EndOfInput):
+        dev.read(0.31)
+
+
+def test_replay_refusals_and_truncated_last_row(tmp_path, scripted_device, nominal_cal):
+    with pytest.raises(ReplayError, match="cannot read"):
+        ReplayDevice(tmp_path / "nope.csv")
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t_s,beta_deg\n0.0,10\n")
+    with pytest.raises(ReplayError, match="lacks column"):
+        ReplayDevice(bad)
+    path = _record(tmp_path, scripted_device, nominal_cal, n=50)
+    text = path.read_text()
+    path.write_text(text + "0.050000,0.9")  # a crash in the middle of a row
+    assert len(ReplayDevice(path)) == 50
+
+
+def test_backends_are_registered_and_lazy(tmp_path, scripted_device, nominal_cal):
+    import subprocess
+
+    from haptic_pc.backends import (
+        BackendUnavailable,
+        available_backends,
+        open_device,
+        register_backend,
+    )
+
+    assert {"simulated", "replay"} <= set(available_backends())
+    with pytest.raises(BackendUnavailable, match="unknown device backend 'daq'"):
+        open_device("daq")
+    register_backend("broken", "no_such_module_here:Device")
+    with pytest.raises(BackendUnavailable, match="cannot be loaded"):
+        open_device("broken")
+    path = _record(tmp_path, scripted_device, nominal_cal, n=20)
+    assert open_device("replay", path=str(path)).name == "replay"
+    with pytest.raises(BackendUnavailable, match="refused to open"):
+        open_device("simulated", operator="moonwalk")
+    # importing haptic_pc (and its backends) imports neither the simulation nor pyserial
+    code = (
+        "import sys, haptic_pc, haptic_pc.backends, haptic_pc.core, haptic_pc.loop; "
+        "bad = [m for m in sys.modules if m.split('.')[0] in ('simulation', 'serial', 'scipy')]; "
+        "print(bad); sys.exit(1 if bad else 0)"
+    )
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
