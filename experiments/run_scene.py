@@ -146,7 +146,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override a scene value by its dotted key (repeatable), e.g. wall.stiffness_n_per_m=71.42",
+        help="override a scene value by dotted key (repeatable): wall.stiffness_n_per_m=71.42",
     )
     parser.add_argument("--json", dest="json_out", type=Path, help="write the report here")
 

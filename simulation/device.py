@@ -20,6 +20,7 @@ aperture and channel crosstalk, the DAQ's own latency.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -80,6 +81,7 @@ class SimulatedDevice(Device):
         self._kill = kill
         self.servo_min_v = min(drum_pot.volts(0.0), drum_pot.volts(180.0))
         self.servo_max_v = max(drum_pot.volts(0.0), drum_pot.volts(180.0))
+        self._deg_per_m = 180.0 / (math.pi * world.radius_m)
         self.last_command: ActuatorCommand | None = None
         self.closed = False
 
@@ -89,8 +91,9 @@ class SimulatedDevice(Device):
         if t_s > world.t_s:
             world.advance_to(t_s)
         t = world.t_s
-        vf = self.finger_pot.volts(world.finger_deg)
-        vd = self.drum_pot.volts(world.drum_deg)
+        s = world.s
+        vf = self.finger_pot.volts(s[2] * self._deg_per_m)
+        vd = self.drum_pot.volts(s[4] * self._deg_per_m)
         for hook in self._hooks:
             vf = hook(vf, 0, t)
             vd = hook(vd, 1, t)

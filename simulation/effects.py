@@ -130,8 +130,14 @@ class AdcQuantization(Effect):
         top = 2**bits - 1
         lsb = rng_v / 2**bits
 
+        floor = math.floor
+
         def quantize(v: float, _channel: int, _t: float) -> float:
-            code = min(max(math.floor(v / lsb), 0), top)
+            code = floor(v / lsb)
+            if code < 0:
+                code = 0
+            elif code > top:
+                code = top
             return (code + 0.5) * lsb
 
         build.sensor_hooks.append(quantize)
@@ -145,10 +151,15 @@ class SensorNoise(Effect):
 
     def apply(self, build: WorldBuild) -> None:
         std = float(self.values["std_v"])
-        normal = self.rng.normal
+        rng = self.rng
+        block: list[float] = []
 
         def noise(v: float, _channel: int, _t: float) -> float:
-            return v + std * normal()
+            # draws come in blocks of 4096 from the effect's own stream (the
+            # same sequence as one at a time, at a tenth of the cost)
+            if not block:
+                block.extend(rng.standard_normal(4096)[::-1].tolist())
+            return v + std * block.pop()
 
         build.sensor_hooks.insert(0, noise)  # noise comes before the ADC
 

@@ -179,9 +179,11 @@ class LinearMode:
     def step(self, s: Sequence[float], u: Sequence[float], h_s: float) -> tuple:
         """State after ``h_s`` seconds with ``u`` held (exact).
 
-        Grid steps differ in their last bits (``k/1000 - (k-1)/1000``); they
-        share one cached step, keyed and computed at ``h_s`` rounded to
-        1e-15 s (a 1e-15 s timing difference, far below any physics here).
+        Grid steps differ in their last bits (``k/1000 - (k-1)/1000``, and
+        differences of times near 60 s carry 1e-14 s of rounding); they share
+        one cached step, keyed and computed at ``h_s`` rounded to 1e-12 s. The
+        world's clock keeps the unrounded time, so the physics lags or leads
+        it by at most 0.5 ps per step — far below anything modelled here.
         Lengths seen once use a fresh exponential; repeated ones a cached
         matrix, then compiled float code.
         """
@@ -190,7 +192,7 @@ class LinearMode:
             return fn(s, u)
         h_raw = h_s
         if h_s > 1e-9:
-            h_s = round(h_s, 15)
+            h_s = round(h_s, 12)
         fn = self._steps.get(h_s)
         if fn is not None:
             if len(self._raw_steps) < 4 * self.MAX_CACHED:
@@ -221,7 +223,7 @@ class LinearMode:
     def dissipated(self, s: Sequence[float], u: Sequence[float], h_s: float) -> float:
         """Energy (J) dissipated by the mode's dampers over ``h_s`` from ``s``."""
         if h_s > 1e-9:
-            h_s = round(h_s, 15)
+            h_s = round(h_s, 12)
         fn = self._diss.get(h_s)
         if fn is not None:
             return fn(tuple(s) + tuple(u))
@@ -245,7 +247,7 @@ class LinearMode:
             return fn
         h_raw = h_s
         if h_s > 1e-9:
-            h_s = round(h_s, 15)
+            h_s = round(h_s, 12)
         fn = self._balance.get(h_s)
         if fn is None and self.balance_factory is not None and h_s in self._steps:
             fn = self.balance_factory(dissipation_gramian(self.a, self.b, self.q, h_s))

@@ -174,11 +174,16 @@ class Scene:
         world = self.build_world(build, **extra)
         released = self.foot_released
         script = self.script
+        scripted = type(script).foot_switch is not OperatorScript.foot_switch
 
         def foot(t: float) -> bool:
             return script.foot_switch(t) and not any(a <= t < b for a, b in released)
 
-        return SimulatedDevice(world, sensor_hooks=build.sensor_hooks, foot_switch=foot)
+        return SimulatedDevice(
+            world,
+            sensor_hooks=build.sensor_hooks,
+            foot_switch=foot if (released or scripted) else None,
+        )
 
 
 def _set_dotted(raw: dict, key: str, value: Any) -> None:

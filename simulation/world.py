@@ -525,9 +525,15 @@ class World:
     def _segment(self, t_end: float) -> None:
         s = self.s
         t = self.t_s
+        self.n_segments += 1
+        if not self._fns:  # no switching function: one exact step, nothing to locate
+            s1 = self._mode.step(s, self._u, t_end - t)
+            if self.track_energy or self.track_peak:
+                self._account(self._mode, s, self._u, t_end - t, s1, t)
+            self.s = s1
+            return
         zero_run = 0
         ignored: set[str] = set()
-        self.n_segments += 1
         while True:
             h = t_end - t
             if h <= 0.0:
