@@ -1,0 +1,195 @@
+"""vr_pc's reply latency over a socat pty pair while it renders at 60 fps.
+
+A real ``vr-pc`` process (``--headless``: EGL, drawing the full scene at
+``--fps``) answers on one end of a socat pair; this script plays haptic_pc on
+the other end: the HELLO handshake, then ``--count`` finger angles sweeping
+through the surface (30..80 deg and back, surface at 60 deg, K = 7142 N/m,
+B = 0 so every reply is predictable), one every ``--interval-ms``. For each it
+times write-beta -> reply-read (the round trip as haptic_pc sees it) and
+checks the reply byte against the contact model. The same run without a
+window (``--no-window``) is the baseline, so the cost of rendering shows.
+
+Goals (issue 5): round-trip median <= 0.3 ms and p99 <= 2 ms while
+rendering at 60 fps. The pty moves bytes in microseconds whatever the baud
+rate, so this measures vr_pc and the OS, not a 9600-baud wire (which would add
+2.08 ms per exchange: see ``bench/link_throughput.py``).
+
+    python bench/vr_reply_latency.py [--count 5000] [--interval-ms 2] [--fps 60]
+
+Prints a table and writes ``out/bench/vr_reply_latency.json`` and ``.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+OUT = REPO / "out" / "bench"
+sys.path.insert(0, str(REPO))
+
+import protocol  # noqa: E402
+from shared.endpoint import Endpoint  # noqa: E402
+from shared.link import open_link  # noqa: E402
+from vr_pc.contact_model import ContactModel, ContactParams, Surface  # noqa: E402
+
+SURFACE = Surface(60.0, 7142.0, 0.0)
+GOAL_MEDIAN_MS = 0.3
+GOAL_P99_MS = 2.0
+
+
+def _percentile(values: list[float], q: float) -> float:
+    s = sorted(values)
+    k = max(0, min(len(s) - 1, round(q / 100 * len(s) + 0.5) - 1))
+    return s[k]
+
+
+def _sweep(n: int) -> list[int]:
+    lo, hi = 30, 80
+    period = 2 * (hi - lo)
+    return [lo + (i % period if i % period <= hi - lo else period - i % period) for i in range(n)]
+
+
+def one_run(window: str, count: int, interval_s: float, fps: float, tmp: Path) -> dict:
+    a, b = str(tmp / f"{window}-a"), str(tmp / f"{window}-b")
+    socat = subprocess.Popen(
+        ["bash", str(REPO / "tools" / "socat_pair.sh"), a, b],
+        stdout=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    vr = None
+    stats_path = tmp / f"{window}-stats.json"
+    err_path = tmp / f"{window}-vr.err"
+    try:
+        assert socat.stdout is not None and socat.stdout.readline().startswith("PAIR")
+        flags = ["--headless", "--fps", str(fps)] if window == "headless" else ["--no-window"]
+        with open(err_path, "wb") as err:
+            vr = subprocess.Popen(
+                [sys.executable, "-m", "vr_pc", "--port", a, "--surface", "60",
+                 "--stiffness", "7142", "--damping", "0", "--stats-json", str(stats_path),
+                 *flags],
+                stdout=subprocess.PIPE, stderr=err, text=True, cwd=REPO, start_new_session=True,
+            )  # fmt: skip
+        assert vr.stdout is not None
+        ready = vr.stdout.readline()
+        if not ready.startswith("READY"):
+            raise RuntimeError(f"vr-pc did not start: {err_path.read_text()}")
+        link = open_link(b)
+        ep = Endpoint(link, protocol.decode_command, auto_ack=False)
+        ep.initiate_handshake(timeout_s=10)
+        time.sleep(0.5)  # let the window settle into its frame rate
+        model = ContactModel(SURFACE, ContactParams())
+        rtts: list[float] = []
+        mismatches = 0
+        timeouts = 0
+        betas = _sweep(count)
+        next_t = time.perf_counter()
+        for beta in betas:
+            expected = model.update(beta, 0.0).reply_byte
+            t0 = time.perf_counter()
+            link.send(beta)
+            data = link.receive(0.5)
+            t1 = time.perf_counter()
+            if not data:
+                timeouts += 1
+                continue
+            rtts.append(t1 - t0)
+            if data[-1] != expected or len(data) != 1:
+                mismatches += 1
+            next_t += interval_s
+            delay = next_t - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+        link.close()
+        vr.send_signal(signal.SIGTERM)
+        vr.wait(10)
+        vr_stats = json.loads(stats_path.read_text())
+        ms = [r * 1e3 for r in rtts]
+        return {
+            "window": window,
+            "count": count,
+            "interval_ms": interval_s * 1e3,
+            "fps_target": fps if window == "headless" else None,
+            "fps_achieved": vr_stats.get("fps"),
+            "rtt_ms_median": statistics.median(ms),
+            "rtt_ms_p99": _percentile(ms, 99),
+            "rtt_ms_p999": _percentile(ms, 99.9),
+            "rtt_ms_max": max(ms),
+            "vr_internal_ms_median": (vr_stats["reply_latency"]["median_s"] or 0) * 1e3,
+            "vr_internal_ms_p99": (vr_stats["reply_latency"]["p99_s"] or 0) * 1e3,
+            "mismatches": mismatches,
+            "timeouts": timeouts,
+        }
+    finally:
+        if vr is not None and vr.poll() is None:
+            os.killpg(vr.pid, signal.SIGKILL)
+            vr.wait(5)
+        os.killpg(socat.pid, signal.SIGTERM)
+        socat.wait(5)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--count", type=int, default=5000, help="exchanges per run (5000)")
+    p.add_argument("--interval-ms", type=float, default=2.0, help="time between betas (2 ms)")
+    p.add_argument("--fps", type=float, default=60.0, help="vr-pc frame rate (60)")
+    args = p.parse_args(argv)
+    tmp = Path(tempfile.mkdtemp(prefix="vrbench-"))
+    rows = []
+    for window in ("headless", "none"):
+        r = one_run(window, args.count, args.interval_ms / 1e3, args.fps, tmp)
+        rows.append(r)
+        print(
+            f"  window={window}: median {r['rtt_ms_median']:.3f} ms, p99 {r['rtt_ms_p99']:.3f} ms"
+            f", fps {r['fps_achieved'] or 0:.1f}",
+            flush=True,
+        )
+    head = rows[0]
+    ok = (
+        head["rtt_ms_median"] <= GOAL_MEDIAN_MS
+        and head["rtt_ms_p99"] <= GOAL_P99_MS
+        and all(r["mismatches"] == 0 and r["timeouts"] == 0 for r in rows)
+    )
+    meta = {
+        "when": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "cpus": os.cpu_count(),
+        "python": sys.version.split()[0],
+        "command": "python bench/vr_reply_latency.py " + " ".join(argv or sys.argv[1:]),
+        "goals_ms": {"median": GOAL_MEDIAN_MS, "p99": GOAL_P99_MS},
+        "goals_met": ok,
+    }
+    OUT.mkdir(parents=True, exist_ok=True)
+    (OUT / "vr_reply_latency.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
+    lines = [
+        "| vr-pc window | frames/s | round trip median | p99 | p99.9 | max "
+        "| inside vr-pc median / p99 | wrong replies |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['window']} | {r['fps_achieved'] or 0:.1f} | {r['rtt_ms_median']:.3f} ms | "
+            f"{r['rtt_ms_p99']:.3f} ms | {r['rtt_ms_p999']:.3f} ms | {r['rtt_ms_max']:.3f} ms | "
+            f"{r['vr_internal_ms_median']:.3f} / {r['vr_internal_ms_p99']:.3f} ms | "
+            f"{r['mismatches'] + r['timeouts']} |"
+        )
+    table = "\n".join(lines)
+    (OUT / "vr_reply_latency.md").write_text(table + "\n")
+    print(table)
+    print(
+        f"goals (window=headless at {args.fps:g} fps): median <= {GOAL_MEDIAN_MS} ms, "
+        f"p99 <= {GOAL_P99_MS} ms: {'met' if ok else 'NOT met'}"
+    )
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

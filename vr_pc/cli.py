@@ -1,0 +1,459 @@
+"""``vr-pc``: the display machine's program.
+
+Opens the serial port, answers every finger angle haptic_pc sends with a
+pre-contact distance or a contact force (on its own thread), and shows the
+virtual finger and surface in a pyglet window (or headless, or no window).
+
+Output: logs go to stderr; stdout carries exactly one line,
+``READY vr_pc port=... pid=... surface_deg=... stiffness_n_per_m=...
+damping_n_s_per_m=... coding=... window=...``, printed once the port is open
+and the responder is answering, so scripts and tests wait for it (never a
+sleep). The menu, when asked for, talks on stderr too.
+
+Exit codes (also in ``--help``): see :data:`EXIT_CODES`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import logging
+import math
+import os
+import signal
+import sys
+import threading
+import time
+from collections.abc import Sequence
+
+import protocol
+from shared.endpoint import Endpoint
+from shared.link import DEFAULT_BAUD, LinkLost, PortUnavailable, open_link
+
+from . import live_controls
+from .contact_model import CODINGS, ContactModel, ContactParams, Surface
+from .menu import MenuAborted, SceneFileError, Settings, load_scene_file, run_menu, summary
+from .responder import Responder
+from .scene import Frame, Layout, Trace, build_frame
+
+log = logging.getLogger("vr_pc")
+
+EXIT_OK = 0
+EXIT_ERROR = 1
+EXIT_USAGE = 2
+EXIT_PORT = 3
+EXIT_LINK_LOST = 4
+EXIT_DISPLAY = 5
+EXIT_HANDSHAKE = 6
+EXIT_INTERRUPTED = 130
+
+EXIT_CODES = {
+    EXIT_OK: "stopped normally (Esc/Q, window closed, SIGINT/SIGTERM, --duration elapsed)",
+    EXIT_ERROR: "unexpected internal error (a traceback is logged)",
+    EXIT_USAGE: "bad command line, bad value, bad scene file, or the menu's input ended",
+    EXIT_PORT: "the serial port could not be opened",
+    EXIT_LINK_LOST: "the link went away while running (peer or socat gone, EIO)",
+    EXIT_DISPLAY: "no display: use --headless, xvfb-run, or --no-window",
+    EXIT_HANDSHAKE: "no HELLO from haptic_pc within --handshake-timeout",
+    EXIT_INTERRUPTED: "Ctrl-C during the start-up menu",
+}
+
+#: The Python interpreter's thread switch interval while vr-pc runs, s. The
+#: default (5 ms) lets the rendering thread keep the interpreter for up to
+#: 5 ms while a byte waits; 0.2 ms bounds that wait well below the 2 ms p99 goal.
+SWITCH_INTERVAL_S = 2e-4
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(v) or v <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
+    return v
+
+
+def _number(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return v
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not WIDTHxHEIGHT, e.g. 900x600") from None
+    if not (320 <= w <= 8192 and 240 <= h <= 8192):
+        raise argparse.ArgumentTypeError(f"{text!r}: size must be at least 320x240")
+    return w, h
+
+
+def build_parser() -> argparse.ArgumentParser:
+    codes = "\n".join(f"  {k:>3}  {v}" for k, v in EXIT_CODES.items())
+    p = argparse.ArgumentParser(
+        prog="vr-pc",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description=(
+            "DECAFF display machine: shows a virtual finger following the bend angle\n"
+            "haptic_pc sends (one byte per exchange, 0..180 deg) and a virtual surface,\n"
+            "and answers each angle at once with the pre-contact distance alpha\n"
+            "(0..50 deg) or the contact force F = K x + B x' (51..151 = 0..100 % of F_max)."
+        ),
+        epilog=(
+            "surface values: defaults < --scene file < flags < --menu (the menu starts\n"
+            "from the values the others set).\n\n"
+            "output: logs and the menu on stderr; exactly one line on stdout,\n"
+            "  READY vr_pc port=PORT pid=PID surface_deg=S stiffness_n_per_m=K "
+            "damping_n_s_per_m=B coding=C window=MODE\n"
+            "once the port is open and replies are being sent.\n\n"
+            "keys in the window: Up/Down surface ±1 deg (Shift ±10), K/Shift+K and\n"
+            "B/Shift+B stiffness and damping ×/÷ 10^0.25, Z damping 0, C coding,\n"
+            "S screenshot, Esc or Q quit.\n\n"
+            "examples:\n"
+            "  vr-pc --port /dev/ttyUSB0 --surface 60 --stiffness 7142 --damping 650\n"
+            "  vr-pc --port /dev/pts/5 --menu\n"
+            "  vr-pc --port /dev/pts/5 --headless --screenshot out/vr.png --screenshot-every 2\n"
+            "  xvfb-run -a -s '-screen 0 1024x768x24' vr-pc --port /dev/pts/5\n\n"
+            f"exit codes:\n{codes}"
+        ),
+    )
+    g = p.add_argument_group("link")
+    g.add_argument(
+        "--port",
+        required=True,
+        metavar="URL",
+        help="serial port: a device path (/dev/ttyUSB0, /dev/pts/5) or a pyserial URL "
+        "(socket://host:port, spy:///dev/pts/5?file=log, loop://)",
+    )
+    g.add_argument("--baud", type=int, default=DEFAULT_BAUD, help="baud rate, 8N1 (default 9600)")
+    g.add_argument(
+        "--pace",
+        action="store_true",
+        help="spend the real wire time per byte written (ptys ignore the baud rate)",
+    )
+    g.add_argument(
+        "--handshake-timeout",
+        type=_positive_float,
+        metavar="S",
+        help="exit with code 6 if no HELLO arrives within S seconds (default: wait forever)",
+    )
+
+    g = p.add_argument_group("surface and contact model")
+    g.add_argument("--surface", type=_number, metavar="DEG", help="surface position 0..180 deg")
+    g.add_argument("--stiffness", type=_number, metavar="K", help="stiffness K, N/m (>= 0)")
+    g.add_argument("--damping", type=_number, metavar="B", help="damping B, N·s/m (>= 0)")
+    g.add_argument(
+        "--coding",
+        choices=CODINGS,
+        help="pre-contact coding: decaff-a sends alpha, decaff-b sends zone empty/occupied",
+    )
+    g.add_argument("--f-max", type=_number, metavar="N", help="F_max (100 %%), N (default 10)")
+    g.add_argument(
+        "--fingertip-length", type=_number, metavar="M", help="knuckle-to-fingertip r, m (0.08)"
+    )
+    g.add_argument(
+        "--alpha-max", type=int, metavar="DEG", help="largest alpha sent, 1..50 deg (50)"
+    )
+    g.add_argument(
+        "--zone-depth", type=_number, metavar="DEG", help="DECAFF-B zone depth, deg (10)"
+    )
+    g.add_argument("--scene", metavar="FILE", help="TOML scene file ([surface], [contact])")
+    g.add_argument("--menu", action="store_true", help="ask for the values in a text menu first")
+
+    g = p.add_argument_group("display")
+    mode = g.add_mutually_exclusive_group()
+    mode.add_argument(
+        "--headless", action="store_true", help="render offscreen with EGL (no X server needed)"
+    )
+    mode.add_argument(
+        "--no-window", action="store_true", help="no rendering at all: serial responder only"
+    )
+    g.add_argument("--screenshot", metavar="PATH", help="save a PNG frame to PATH (see -every)")
+    g.add_argument(
+        "--screenshot-every",
+        type=_positive_float,
+        metavar="S",
+        help="rewrite the screenshot every S seconds (default: once, at the first frame "
+        "that shows a received finger angle)",
+    )
+    g.add_argument("--fps", type=_positive_float, default=60.0, help="frame rate (default 60)")
+    g.add_argument(
+        "--size", type=_size, default=(900, 600), metavar="WxH", help="window size (900x600)"
+    )
+
+    g = p.add_argument_group("run")
+    g.add_argument(
+        "--duration", type=_positive_float, metavar="S", help="stop after S seconds (exit 0)"
+    )
+    g.add_argument(
+        "--stats-json", metavar="PATH", help="write reply-latency statistics to PATH at exit"
+    )
+    g.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    g.add_argument("-q", "--quiet", action="store_true", help="warnings and errors only")
+    return p
+
+
+def resolve_settings(args: argparse.Namespace) -> Settings:
+    """Defaults, then the scene file, then flags. Raises ValueError / SceneFileError."""
+    settings = Settings()
+    if args.scene:
+        settings = load_scene_file(args.scene, settings)
+    s, p = settings.surface, settings.params
+    surface = Surface(
+        s.position_deg if args.surface is None else args.surface,
+        s.stiffness_n_per_m if args.stiffness is None else args.stiffness,
+        s.damping_n_s_per_m if args.damping is None else args.damping,
+    )
+    params = ContactParams(
+        f_max_n=p.f_max_n if args.f_max is None else args.f_max,
+        fingertip_length_m=p.fingertip_length_m
+        if args.fingertip_length is None
+        else args.fingertip_length,
+        alpha_max_deg=p.alpha_max_deg if args.alpha_max is None else args.alpha_max,
+        zone_depth_deg=p.zone_depth_deg if args.zone_depth is None else args.zone_depth,
+        coding=p.coding if args.coding is None else args.coding,
+    )
+    return Settings(surface, params)
+
+
+def ready_line(port: str, settings: Settings, window: str) -> str:
+    s, p = settings.surface, settings.params
+    return (
+        f"READY vr_pc port={port} pid={os.getpid()} surface_deg={s.position_deg:g} "
+        f"stiffness_n_per_m={s.stiffness_n_per_m:g} damping_n_s_per_m={s.damping_n_s_per_m:g} "
+        f"coding={p.coding} window={window}"
+    )
+
+
+@contextlib.contextmanager
+def _stop_on_signals(stop: threading.Event):
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {}
+
+    def handler(signum: int, _frame: object) -> None:
+        log.info("signal %d: stopping", signum)
+        stop.set()
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        old[sig] = signal.signal(sig, handler)
+    try:
+        yield
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a usage error (2)
+        return int(exc.code or 0)
+    logging.basicConfig(
+        level=logging.DEBUG if args.verbose else logging.WARNING if args.quiet else logging.INFO,
+        format="vr-pc %(levelname)s: %(message)s",
+        stream=sys.stderr,
+    )
+    if args.no_window and args.screenshot:
+        parser.print_usage(sys.stderr)
+        print("vr-pc: error: --screenshot needs a window (drop --no-window)", file=sys.stderr)
+        return EXIT_USAGE
+    if args.screenshot_every and not args.screenshot:
+        parser.print_usage(sys.stderr)
+        print("vr-pc: error: --screenshot-every needs --screenshot PATH", file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        settings = resolve_settings(args)
+    except (ValueError, SceneFileError) as exc:
+        print(f"vr-pc: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    if args.menu:
+        try:
+            settings = run_menu(settings)
+        except MenuAborted as exc:
+            print(f"vr-pc: error: menu aborted: {exc}", file=sys.stderr)
+            return EXIT_USAGE
+        except KeyboardInterrupt:
+            print("", file=sys.stderr)
+            return EXIT_INTERRUPTED
+    log.info("%s", summary(settings))
+    try:
+        return _run(args, settings)
+    except Exception:
+        log.exception("unexpected error")
+        return EXIT_ERROR
+
+
+def _run(args: argparse.Namespace, settings: Settings) -> int:
+    from .view import DisplayUnavailable, ScreenshotSchedule, Window, frame_loop
+
+    old_switch = sys.getswitchinterval()
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
+    window = None
+    link = None
+    responder = None
+    model = ContactModel(settings.surface, settings.params)
+    trace = Trace()
+    stop = threading.Event()
+    current = [settings]
+    notice: list = ["", 0.0]  # text, until (perf_counter)
+    schedule = None
+    run_info = {"frames": 0, "seconds": 0.0, "window": "none"}
+    try:
+        if not args.no_window:
+            path = args.screenshot or "vr_pc-screenshot.png"
+            schedule = ScreenshotSchedule(
+                path, every_s=args.screenshot_every, auto=bool(args.screenshot)
+            )
+
+            def on_key(name: str, shift: bool) -> None:
+                if name == "s":
+                    schedule.request()
+                    return
+                new, text = live_controls.apply_key(name, shift, current[0])
+                if text:
+                    current[0] = new
+                    model.surface, model.params = new.surface, new.params
+                    notice[0], notice[1] = text, time.perf_counter() + 3.0
+                    log.info("%s", text)
+
+            try:
+                window = Window(*args.size, headless=args.headless, on_key=on_key)
+            except DisplayUnavailable as exc:
+                print(f"vr-pc: error: {exc}", file=sys.stderr)
+                return EXIT_DISPLAY
+        try:
+            link = open_link(args.port, args.baud, pace=args.pace)
+        except PortUnavailable as exc:
+            print(f"vr-pc: error: {exc}", file=sys.stderr)
+            return EXIT_PORT
+        endpoint = Endpoint(link, protocol.decode_report)
+        responder = Responder(endpoint, model, trace=trace).start()
+        mode = "none" if window is None else "headless" if args.headless else "display"
+        run_info["window"] = mode
+        print(ready_line(args.port, settings, mode), flush=True)
+        log.info("answering on %s; waiting for HELLO from haptic_pc", args.port)
+
+        started = time.monotonic()
+        handshake_failed = [False]
+
+        def should_stop() -> bool:
+            if stop.is_set() or responder.finished.is_set():
+                return True
+            elapsed = time.monotonic() - started
+            if args.duration is not None and elapsed >= args.duration:
+                return True
+            if (
+                args.handshake_timeout is not None
+                and endpoint.stats.hellos_received == 0
+                and elapsed >= args.handshake_timeout
+            ):
+                handshake_failed[0] = True
+                return True
+            return False
+
+        with _stop_on_signals(stop):
+            if window is None:
+                while not should_stop():
+                    stop.wait(0.05)
+            else:
+                latency = [responder.latency(), 0.0]
+
+                def make_shapes(now: float):
+                    if now - latency[1] >= 0.5:
+                        latency[0], latency[1] = responder.latency(), now
+                    text = notice[0] if now < notice[1] else ""
+                    frame = Frame(
+                        model.surface,
+                        model.params,
+                        model.last,
+                        responder.status(latency[0]),
+                        trace.window(now),
+                        now,
+                        text,
+                        trace.bucket_s,
+                    )
+                    return build_frame(frame, Layout(*args.size))
+
+                run_info["frames"] = frame_loop(
+                    window,
+                    make_shapes,
+                    fps=args.fps,
+                    should_stop=should_stop,
+                    screenshot=schedule,
+                    have_beta=lambda: model.last is not None,
+                    on_saved=lambda p: log.info("screenshot saved to %s", p),
+                    clock=time.perf_counter,
+                )
+        run_info["seconds"] = time.monotonic() - started
+        if handshake_failed[0]:
+            print(
+                f"vr-pc: error: no HELLO on {args.port} within {args.handshake_timeout:g} s: "
+                "is haptic_pc running on the other end of the link?",
+                file=sys.stderr,
+            )
+            return EXIT_HANDSHAKE
+        if responder.lost is not None:
+            print(f"vr-pc: error: link lost: {responder.lost}", file=sys.stderr)
+            return EXIT_LINK_LOST
+        if responder.error is not None:
+            return EXIT_ERROR
+        return EXIT_OK
+    finally:
+        if responder is not None:
+            responder.stop()
+            lat = responder.latency()
+            log.info(
+                "%d betas answered; reply latency median %s, p99 %s, max %s",
+                responder.betas,
+                _ms(lat.median_s),
+                _ms(lat.p99_s),
+                _ms(lat.max_s),
+            )
+            if args.stats_json:
+                _write_stats(args.stats_json, responder, run_info)
+        if link is not None:
+            if responder is not None and responder.lost is None:
+                with contextlib.suppress(LinkLost):
+                    link.send(int(protocol.StatusCode.STOP))  # tell haptic_pc we stop on purpose
+            link.close()
+        if window is not None:
+            window.close()
+        sys.setswitchinterval(old_switch)
+
+
+def _ms(s: float | None) -> str:
+    return "-" if s is None else f"{s * 1e3:.3f} ms"
+
+
+def _write_stats(path: str, responder: Responder, run_info: dict) -> None:
+    lat = responder.latency()
+    secs = run_info["seconds"]
+    doc = {
+        "window": run_info["window"],
+        "frames": run_info["frames"],
+        "seconds": secs,
+        "fps": run_info["frames"] / secs if secs > 0 else None,
+        "betas": responder.betas,
+        "invalid": responder.endpoint.stats.invalid,
+        "invalid_by_byte": {str(k): v for k, v in responder.endpoint.stats.invalid_by_byte.items()},
+        "hellos": responder.endpoint.stats.hellos_received,
+        "reply_latency": lat.as_dict(),
+    }
+    d = os.path.dirname(os.path.abspath(path))
+    os.makedirs(d, exist_ok=True)
+    with open(path, "w") as fh:
+        json.dump(doc, fh, indent=2)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,260 @@
+"""Where the surface comes from: the start-up text menu, a scene file, or flags.
+
+Rules of this module: no pyglet, no port. Input and output are injected
+(``ask`` reads one line given a prompt, ``say`` prints one), so tests drive
+the menu with a list of answers. By default the menu talks on stderr and
+reads stdin, so stdout carries only the program's ``READY`` line.
+
+The menu follows the source's VR test bed (§3.5): a text screen asking for
+the surface placement (0..180 deg in the finger's frame: 0 = at the fully
+extended finger, 90 = half-way), the stiffness K and the damping B, then the
+few options a user needs (coding, F_max, fingertip length). Every question
+shows the current value in brackets; Enter keeps it. A non-number, an
+out-of-range value or an unknown choice gets a message saying what is allowed,
+and the question again. End of input aborts (:class:`MenuAborted`).
+
+Scene files are TOML::
+
+    [surface]
+    position_deg = 60        # 0..180
+    stiffness_n_per_m = 7142 # K >= 0
+    damping_n_s_per_m = 650  # B >= 0
+
+    [contact]                # all optional
+    coding = "decaff-a"      # or "decaff-b"
+    f_max_n = 10.0
+    fingertip_length_m = 0.08
+    alpha_max_deg = 50
+    zone_depth_deg = 10.0
+
+Other tables (a shared scene may describe the operator or the device for
+haptic_pc) are ignored; unknown keys inside these two are errors, so a typo
+is not silently dropped.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from .contact_model import CODINGS, ContactParams, Surface
+
+__all__ = [
+    "MenuAborted",
+    "SceneFileError",
+    "Settings",
+    "ask_choice",
+    "ask_number",
+    "load_scene_file",
+    "run_menu",
+]
+
+Ask = Callable[[str], str]
+Say = Callable[[str], None]
+
+
+class MenuAborted(Exception):
+    """The menu's input ended (EOF) before the questions were answered."""
+
+
+class SceneFileError(ValueError):
+    """A scene file could not be read or holds a bad value (message names the file)."""
+
+
+@dataclass(frozen=True, slots=True)
+class Settings:
+    """A surface and the contact parameters: everything the menu asks for."""
+
+    surface: Surface = Surface(60.0, 7142.0, 650.0)
+    params: ContactParams = ContactParams()
+
+
+def _stderr_ask(prompt: str) -> str:
+    sys.stderr.write(prompt)
+    sys.stderr.flush()
+    line = sys.stdin.readline()
+    if line == "":
+        raise EOFError
+    return line.rstrip("\n")
+
+
+def _stderr_say(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+def _fmt(x: float) -> str:
+    return f"{x:g}"
+
+
+def ask_number(
+    question: str,
+    default: float,
+    lo: float,
+    hi: float = math.inf,
+    *,
+    unit: str = "",
+    whole: bool = False,
+    ask: Ask = _stderr_ask,
+    say: Say = _stderr_say,
+) -> float:
+    """Ask until the answer is a number in ``lo..hi`` (Enter keeps ``default``).
+
+    Raises :class:`MenuAborted` at end of input.
+    """
+    span = f"{_fmt(lo)}..{_fmt(hi)}" if math.isfinite(hi) else f">= {_fmt(lo)}"
+    u = f" {unit}" if unit else ""
+    while True:
+        try:
+            raw = ask(f"{question} ({span}{u}) [{_fmt(default)}]: ").strip()
+        except EOFError:
+            raise MenuAborted(f"input ended while asking for {question}") from None
+        if raw == "":
+            return default
+        try:
+            value = float(raw.replace(",", "."))  # accept a decimal comma too
+        except ValueError:
+            say(f"  '{raw}' is not a number. Please enter a number in {span}{u}.")
+            continue
+        if not math.isfinite(value):
+            say(f"  '{raw}' is not a finite number. Please enter a number in {span}{u}.")
+            continue
+        if not lo <= value <= hi:
+            say(f"  {_fmt(value)} is out of range. Please enter a number in {span}{u}.")
+            continue
+        if whole and value != int(value):
+            say(f"  {_fmt(value)} is not a whole number. Please enter a whole number in {span}.")
+            continue
+        return int(value) if whole else value
+
+
+def ask_choice(
+    question: str,
+    default: str,
+    choices: tuple[str, ...],
+    *,
+    ask: Ask = _stderr_ask,
+    say: Say = _stderr_say,
+) -> str:
+    """Ask until the answer is one of ``choices`` (case-insensitive; a unique prefix will do)."""
+    while True:
+        try:
+            raw = ask(f"{question} ({' / '.join(choices)}) [{default}]: ").strip().lower()
+        except EOFError:
+            raise MenuAborted(f"input ended while asking for {question}") from None
+        if raw == "":
+            return default
+        hits = [c for c in choices if c == raw] or [c for c in choices if c.startswith(raw)]
+        if len(hits) == 1:
+            return hits[0]
+        say(f"  '{raw}' is not one of: {', '.join(choices)}.")
+
+
+def _yes(raw: str) -> bool | None:
+    r = raw.strip().lower()
+    if r in ("", "y", "yes"):
+        return True
+    if r in ("n", "no"):
+        return False
+    return None
+
+
+def run_menu(
+    initial: Settings = Settings(), *, ask: Ask = _stderr_ask, say: Say = _stderr_say
+) -> Settings:
+    """The start-up text menu; returns the settings the user confirmed.
+
+    Raises :class:`MenuAborted` at end of input.
+    """
+    current = initial
+    while True:
+        s, p = current.surface, current.params
+        say("")
+        say("DECAFF VR test bed: virtual surface")
+        say("-----------------------------------")
+        say("Surface placement is an angle in the finger's frame:")
+        say("0 = at the fully extended finger, 90 = half-way, 180 = fully retracted.")
+        pos = ask_number("Surface position", s.position_deg, 0, 180, unit="deg", ask=ask, say=say)
+        k = ask_number("Stiffness K", s.stiffness_n_per_m, 0, unit="N/m", ask=ask, say=say)
+        b = ask_number("Damping B", s.damping_n_s_per_m, 0, unit="N·s/m", ask=ask, say=say)
+        coding = ask_choice("Pre-contact coding", p.coding, CODINGS, ask=ask, say=say)
+        f_max = _ask_positive("Maximum force F_max", p.f_max_n, "N", ask, say)
+        r = _ask_positive("Fingertip length r", p.fingertip_length_m, "m", ask, say)
+        zone = p.zone_depth_deg
+        if coding == "decaff-b":
+            zone = ask_number("DECAFF-B zone depth", zone, 0, 180, unit="deg", ask=ask, say=say)
+        current = Settings(
+            Surface(pos, k, b),
+            dataclasses.replace(
+                p, coding=coding, f_max_n=f_max, fingertip_length_m=r, zone_depth_deg=zone
+            ),
+        )
+        say("")
+        say(summary(current))
+        while True:
+            try:
+                ok = _yes(ask("Start with these values? [Y/n]: "))
+            except EOFError:
+                raise MenuAborted("input ended at the confirmation") from None
+            if ok is not None:
+                break
+            say("  Please answer y or n.")
+        if ok:
+            return current
+
+
+def _ask_positive(question: str, default: float, unit: str, ask: Ask, say: Say) -> float:
+    while True:
+        v = ask_number(question, default, 0, unit=unit, ask=ask, say=say)
+        if v > 0:
+            return v
+        say(f"  {question} must be greater than 0.")
+
+
+def summary(settings: Settings) -> str:
+    """One line naming every value (for the menu, the log and the READY line's neighbours)."""
+    s, p = settings.surface, settings.params
+    return (
+        f"surface {s.position_deg:g} deg, K {s.stiffness_n_per_m:g} N/m, "
+        f"B {s.damping_n_s_per_m:g} N·s/m, {p.coding}, F_max {p.f_max_n:g} N, "
+        f"r {p.fingertip_length_m:g} m, alpha_max {p.alpha_max_deg} deg"
+        + (f", zone {p.zone_depth_deg:g} deg" if p.coding == "decaff-b" else "")
+    )
+
+
+_SURFACE_KEYS = {"position_deg", "stiffness_n_per_m", "damping_n_s_per_m"}
+_CONTACT_KEYS = {f.name for f in dataclasses.fields(ContactParams)}
+
+
+def load_scene_file(path: str, base: Settings = Settings()) -> Settings:
+    """``base`` with the values a TOML scene file sets. Raises :class:`SceneFileError`."""
+    try:
+        with open(path, "rb") as fh:
+            doc = tomllib.load(fh)
+    except OSError as exc:
+        raise SceneFileError(f"cannot read scene file {path!r}: {exc.strerror or exc}") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneFileError(f"scene file {path!r} is not valid TOML: {exc}") from exc
+    surf = doc.get("surface", {})
+    cont = doc.get("contact", {})
+    for name, table, allowed in (
+        ("surface", surf, _SURFACE_KEYS),
+        ("contact", cont, _CONTACT_KEYS),
+    ):
+        if not isinstance(table, dict):
+            raise SceneFileError(f"scene file {path!r}: [{name}] must be a table")
+        unknown = sorted(set(table) - allowed)
+        if unknown:
+            raise SceneFileError(
+                f"scene file {path!r}: unknown key(s) in [{name}]: {', '.join(unknown)} "
+                f"(allowed: {', '.join(sorted(allowed))})"
+            )
+    try:
+        surface = dataclasses.replace(base.surface, **surf)
+        params = dataclasses.replace(base.params, **cont)
+    except ValueError as exc:
+        raise SceneFileError(f"scene file {path!r}: {exc}") from exc
+    return Settings(surface, params)

@@ -1,0 +1,234 @@
+"""The serial side of vr_pc: a thread that answers every received beta at once.
+
+Rules of this module: the thread is the only user of the link. It waits on
+the port (blocking read with a short timeout, so it can stop), and for each
+finger angle that arrives it runs the contact model and writes the reply
+before looking at anything else: it never waits for a frame, a lock held by
+the renderer, or a clock tick. The renderer only reads :meth:`Responder.status`
+(a snapshot) and the :class:`~vr_pc.scene.Trace`.
+
+Handshake: haptic_pc repeats ``HELLO`` until acknowledged. The
+:class:`~shared.endpoint.Endpoint` answers every ``HELLO`` with ``HELLO_ACK``
+itself (``auto_ack``), so this module does not answer it again. Other status
+reports (``MODE_*``, ``STOP``, ``KEEPALIVE``) go to
+:meth:`ContactModel.handle_status`, which never asks for a reply here.
+
+Reply latency is measured from the moment the read returned the byte to the
+moment the write of the reply returned (``time.perf_counter``). That is the
+part vr_pc is responsible for; the OS, the pty or the USB adapter add to it
+(``bench/vr_reply_latency.py`` measures the whole round trip from the peer).
+Bytes that arrive together in one read share one arrival time (see the
+contact model's velocity estimate for what that means).
+"""
+
+from __future__ import annotations
+
+import collections
+import logging
+import math
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from protocol import FingerAngle, Status, StatusCode
+from shared.endpoint import Endpoint
+from shared.link import LinkLost
+
+from .contact_model import ContactModel
+from .scene import LinkStatus, Trace
+
+__all__ = ["LatencySummary", "Responder"]
+
+log = logging.getLogger("vr_pc.responder")
+
+
+@dataclass(frozen=True, slots=True)
+class LatencySummary:
+    """Reply latencies (s) over the last ``n`` exchanges (``count`` in all)."""
+
+    n: int
+    count: int
+    median_s: float | None
+    p99_s: float | None
+    max_s: float | None
+
+    def as_dict(self) -> dict[str, float | int | None]:
+        return {
+            "n": self.n,
+            "count": self.count,
+            "median_s": self.median_s,
+            "p99_s": self.p99_s,
+            "max_s": self.max_s,
+        }
+
+
+def _percentile(sorted_values: list[float], q: float) -> float:
+    """Nearest-rank percentile, q in 0..100."""
+    k = max(0, min(len(sorted_values) - 1, math.ceil(q / 100 * len(sorted_values)) - 1))
+    return sorted_values[k]
+
+
+class Responder:
+    """Answers betas on ``endpoint`` with ``model`` on its own thread.
+
+    Args:
+        endpoint: the link, decoding reports (``protocol.decode_report``) with
+            ``auto_ack=True``.
+        model: the contact model (its ``surface``/``params`` may be replaced
+            from another thread at any time).
+        trace: where to append (t, beta, F%) for the scrolling trace, or None.
+        poll_s: longest wait on the port before checking for :meth:`stop`.
+        latency_window: how many recent latencies the summary covers.
+        clock: monotonic seconds for arrival times (the model's t).
+    """
+
+    def __init__(
+        self,
+        endpoint: Endpoint,
+        model: ContactModel,
+        *,
+        trace: Trace | None = None,
+        poll_s: float = 0.05,
+        latency_window: int = 4096,
+        clock: Callable[[], float] = time.perf_counter,
+    ) -> None:
+        self.endpoint = endpoint
+        self.model = model
+        self.trace = trace
+        self.poll_s = poll_s
+        self._clock = clock
+        self._latencies: collections.deque[float] = collections.deque(maxlen=latency_window)
+        self._arrivals: collections.deque[float] = collections.deque(maxlen=4096)
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.betas = 0
+        self.replies = 0
+        self.latency_count = 0
+        self.latency_max_s = 0.0
+        self.peer_stopped = False
+        #: Why the link failed (LinkLost message), or None.
+        self.lost: str | None = None
+        #: Set when the thread has ended (stop, link lost, or an error).
+        self.finished = threading.Event()
+        self.error: BaseException | None = None
+
+    # -- thread control ------------------------------------------------------------
+
+    def start(self) -> Responder:
+        if self._thread is not None:
+            raise RuntimeError("responder already started")
+        self._thread = threading.Thread(target=self._run, name="vr_pc-responder", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self, timeout_s: float = 2.0) -> None:
+        """Ask the thread to end and wait for it (at most ``timeout_s``)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout_s)
+
+    @property
+    def running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def _run(self) -> None:
+        try:
+            while not self._stop.is_set():
+                self.service(self.poll_s)
+        except LinkLost as exc:
+            self.lost = str(exc)
+            log.error("link lost: %s", exc)
+        except BaseException as exc:  # reported by the CLI, never swallowed
+            self.error = exc
+            log.exception("responder failed")
+        finally:
+            self.finished.set()
+
+    # -- the work --------------------------------------------------------------------
+
+    def service(self, timeout_s: float = 0.0) -> int:
+        """Read what has arrived (waiting up to ``timeout_s``) and answer it; betas answered.
+
+        The thread calls this in a loop; tests may call it directly instead of
+        starting the thread. Raises :class:`~shared.link.LinkLost`.
+        """
+        msgs = self.endpoint.poll(timeout_s)
+        if not msgs:
+            return 0
+        t_arrival = self._clock()
+        answered = 0
+        for msg in msgs:
+            if isinstance(msg, FingerAngle):
+                state = self.model.update(msg.beta_deg, t_arrival)
+                self.endpoint.send(state.reply_byte)
+                done = self._clock()
+                answered += 1
+                self._record(t_arrival, done - t_arrival)
+                if self.trace is not None:
+                    self.trace.add(t_arrival, state.beta_deg, state.force_percent)
+            elif isinstance(msg, Status):
+                if msg.code is StatusCode.STOP:
+                    self.peer_stopped = True
+                    log.info("haptic_pc sent STOP")
+                if msg.code is not StatusCode.HELLO:  # the endpoint acknowledged it
+                    self.model.handle_status(msg.code)
+        return answered
+
+    def _record(self, t_arrival: float, latency_s: float) -> None:
+        with self._lock:
+            self.betas += 1
+            self.replies += 1
+            self.peer_stopped = False
+            self._latencies.append(latency_s)
+            self._arrivals.append(t_arrival)
+            self.latency_count += 1
+            if latency_s > self.latency_max_s:
+                self.latency_max_s = latency_s
+
+    # -- what the renderer and the CLI read -------------------------------------------
+
+    def latency(self) -> LatencySummary:
+        """Median, p99 and max of the recent reply latencies (sorts: call a few times a second)."""
+        with self._lock:
+            values = sorted(self._latencies)
+            count, mx = self.latency_count, self.latency_max_s
+        if not values:
+            return LatencySummary(0, count, None, None, None)
+        return LatencySummary(
+            len(values), count, _percentile(values, 50), _percentile(values, 99), mx
+        )
+
+    def latencies_s(self) -> list[float]:
+        """The recent latencies themselves, oldest first."""
+        with self._lock:
+            return list(self._latencies)
+
+    def exchange_hz(self, now_s: float | None = None, window_s: float = 1.0) -> float:
+        """Betas per second over the last ``window_s`` (0 if fewer than two)."""
+        now = self._clock() if now_s is None else now_s
+        with self._lock:
+            recent = [t for t in self._arrivals if t >= now - window_s]
+        if len(recent) < 2:
+            return 0.0
+        span = recent[-1] - recent[0]
+        return (len(recent) - 1) / span if span > 0 else 0.0
+
+    def status(self, latency: LatencySummary | None = None) -> LinkStatus:
+        """A snapshot for the readout (``latency`` from a recent :meth:`latency` call)."""
+        ep = self.endpoint
+        lat = latency if latency is not None else LatencySummary(0, 0, None, None, None)
+        return LinkStatus(
+            port=ep.link.name,
+            handshaken=ep.stats.hellos_received > 0,
+            peer_stopped=self.peer_stopped,
+            lost=self.lost,
+            seconds_since_byte=ep.link.counters.seconds_since_receive(),
+            betas=self.betas,
+            invalid=ep.stats.invalid,
+            exchange_hz=self.exchange_hz(),
+            latency_median_s=lat.median_s,
+            latency_p99_s=lat.p99_s,
+            haptic_mode=self.model.haptic_mode,
+        )
