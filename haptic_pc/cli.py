@@ -233,6 +233,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="progress line period on stderr (default 1 s; 0 = only at the end)",
     )
     loop.add_argument("--log", metavar="FILE", help="write one CSV row per cycle to FILE")
+    loop.add_argument(
+        "--realtime",
+        action="store_true",
+        help="ask for SCHED_FIFO scheduling (root or CAP_SYS_NICE): fewer missed deadlines "
+        "on a busy machine",
+    )
 
     saf = p.add_argument_group("safety")
     saf.add_argument(
@@ -345,6 +351,7 @@ def _run(args: argparse.Namespace, err: TextIO) -> int:
         RealTimeLoop,
         install_stop_signals,
         parse_foot_switch_script,
+        request_realtime_priority,
     )
     from .pwm import make_modulator
     from .safety import SafetyConfig
@@ -472,6 +479,8 @@ def _run(args: argparse.Namespace, err: TextIO) -> int:
                 report_every_s=args.report_every,
                 out=err,
             )
+            if args.realtime:
+                _say(f"scheduling: {request_realtime_priority()}", err)
             restore = install_stop_signals(loop)
             use_keys = args.keys if args.keys is not None else sys.stdin.isatty()
             if use_keys:

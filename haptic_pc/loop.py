@@ -23,7 +23,9 @@ and missed deadlines are reported every ``report_every_s`` and at the end.
 
 from __future__ import annotations
 
+import gc
 import math
+import os
 import signal
 import sys
 import threading
@@ -51,6 +53,7 @@ __all__ = [
     "TimingRecorder",
     "install_stop_signals",
     "parse_foot_switch_script",
+    "request_realtime_priority",
 ]
 
 EXIT_OK = 0
@@ -108,6 +111,21 @@ def parse_foot_switch_script(text: str) -> list[tuple[float, bool]]:
             raise ValueError(f"foot switch event {part!r}: time must be >= 0")
         out.append((ts, state in ("down", "pressed")))
     return sorted(out)
+
+
+def request_realtime_priority(priority: int = 50) -> str:
+    """Ask for SCHED_FIFO at ``priority`` for this process; returns what was obtained.
+
+    A 1 kHz loop on a shared machine misses deadlines when another process
+    holds the core as its sleep ends; a real-time scheduling class fixes that.
+    The loop sleeps most of each period, so it does not starve the machine.
+    Needs root or CAP_SYS_NICE; otherwise the normal class is kept (and said).
+    """
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (AttributeError, OSError, PermissionError) as exc:
+        return f"normal scheduling (SCHED_FIFO refused: {exc})"
+    return f"SCHED_FIFO priority {priority}"
 
 
 class TimingRecorder:
@@ -283,6 +301,10 @@ class RealTimeLoop:
         last: CycleResult | None = None
         reason, code = "finished", EXIT_OK
         timing = self.timing
+        # Objects alive now (modules, calibration, ...) move to a permanent generation,
+        # so a full collection during the run has little to scan.
+        gc.collect()
+        gc.freeze()
         try:
             while n_max is None or timing.n < n_max:
                 if self.stop_requested.is_set():
@@ -333,6 +355,7 @@ class RealTimeLoop:
             reason, code = f"device failed: {exc}", EXIT_DEVICE
         finally:
             self._go_safe(last.command.servo_target_v if last is not None else None)
+            gc.unfreeze()
         elapsed = clock() - t0
         stats = LoopStats.from_samples(
             timing.work_s[: timing.n], elapsed, timing.missed, timing.skipped

@@ -228,3 +228,23 @@ def test_backends_are_registered_and_lazy(tmp_path, scripted_device, nominal_cal
         "print(bad); sys.exit(1 if bad else 0)"
     )
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+
+
+def test_terminal_keys_toggle_foot_switch_and_kill_and_quit(scripted_device, nominal_cal, capsys):
+    import io
+
+    from haptic_pc.loop import KeyboardControl
+
+    core = HapticCore(nominal_cal, make_controller("decaff-a"))
+    loop = RealTimeLoop(core, scripted_device(lambda t: 30.0), None, out=sys.stderr)
+    keys = KeyboardControl(loop, io.StringIO("f\nk\nhelp\nq\nf\n"))
+    keys.run()
+    assert not loop.overrides.foot_switch_pressed and loop.overrides.kill
+    assert loop.stop_requested.is_set() and loop.stop_reason == "stopped from the terminal"
+    err = capsys.readouterr().err
+    assert "foot switch released (terminal)" in err and "kill ON" in err and "f = foot" in err
+    # the overrides act on the very next reading: motor off in that cycle
+    r = loop.overrides.apply(scripted_device(lambda t: 30.0).read(0.0))
+    assert not r.foot_switch_pressed and r.kill
+    res = core.cycle(r, [protocol.PreContact(20)])
+    assert not res.motor_on and res.safe_reason == "kill input active"
