@@ -453,8 +453,10 @@ def frame_loop(
         if window.closed:
             break
         now = clock()
+        # asked before the frame is built, so a "first beta" screenshot shows it
+        had_beta = have_beta()
         window.draw(make_shapes(now))
-        if screenshot is not None and screenshot.due(now, have_beta()):
+        if screenshot is not None and screenshot.due(now, had_beta):
             window.save_png(screenshot.path)
             screenshot.mark_saved(now)
             on_saved(screenshot.path)

@@ -1,0 +1,150 @@
+"""vr-pc as a program: --help, exit codes, the READY line, a real process on socat ptys."""
+
+import io
+import json
+import re
+import signal
+import subprocess
+import sys
+
+import pytest
+
+from protocol import StatusCode
+from vr_pc import cli
+
+READY = re.compile(
+    r"^READY vr_pc port=(?P<port>\S+) pid=(?P<pid>\d+) surface_deg=(?P<s>\S+) "
+    r"stiffness_n_per_m=(?P<k>\S+) damping_n_s_per_m=(?P<b>\S+) coding=(?P<coding>\S+) "
+    r"window=(?P<window>none|headless|display)$"
+)
+
+
+def test_help_is_complete(capsys):
+    assert cli.main(["--help"]) == 0
+    out = capsys.readouterr().out
+    for flag in (
+        "--port", "--surface", "--stiffness", "--damping", "--menu", "--scene", "--coding",
+        "--f-max", "--fingertip-length", "--headless", "--no-window", "--screenshot",
+        "--screenshot-every", "--fps", "--handshake-timeout", "--duration", "--stats-json",
+        "READY vr_pc port=PORT", "exit codes:", "keys in the window",
+    ):  # fmt: skip
+        assert flag in out, flag
+    for code, meaning in cli.EXIT_CODES.items():
+        assert f"{code:>3}  {meaning}" in out
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        ([], "--port"),
+        (["--port", "x", "--surface", "abc"], "not a number"),
+        (["--port", "x", "--coding", "decaff-c"], "invalid choice"),
+        (["--port", "x", "--surface", "181", "--no-window"], "surface position"),
+        (["--port", "x", "--stiffness", "-1", "--no-window"], "stiffness"),
+        (["--port", "x", "--alpha-max", "60", "--no-window"], "alpha_max"),
+        (["--port", "x", "--no-window", "--screenshot", "a.png"], "needs a window"),
+        (["--port", "x", "--screenshot-every", "2"], "needs --screenshot"),
+        (["--port", "x", "--scene", "/nonexistent.toml", "--no-window"], "cannot read"),
+    ],
+)
+def test_usage_errors_exit_2(capsys, argv, message):
+    assert cli.main(argv) == cli.EXIT_USAGE
+    assert message in capsys.readouterr().err
+
+
+def test_port_unavailable_exits_3(capsys):
+    assert cli.main(["--port", "/nonexistent/ttyVR", "--no-window"]) == cli.EXIT_PORT
+    err = capsys.readouterr()
+    assert "cannot open serial port '/nonexistent/ttyVR'" in err.err
+    assert err.out == ""  # no READY
+
+
+def test_menu_with_no_input_exits_2(capsys, monkeypatch):
+    monkeypatch.setattr(sys, "stdin", io.StringIO(""))
+    assert cli.main(["--port", "x", "--menu", "--no-window"]) == cli.EXIT_USAGE
+    assert "menu aborted" in capsys.readouterr().err
+
+
+def test_menu_talks_on_stderr_and_stdout_stays_clean():
+    answers = "abc\n45\n\n\n\n\n\ny\n"  # a bad entry, 45 deg, keep the rest, confirm
+    res = subprocess.run(
+        [sys.executable, "-m", "vr_pc", "--port", "/nonexistent/ttyVR", "--menu", "--no-window"],
+        input=answers, capture_output=True, text=True, timeout=30,
+    )  # fmt: skip
+    assert res.returncode == cli.EXIT_PORT
+    assert res.stdout == ""
+    assert "Surface position (0..180 deg) [60]:" in res.stderr
+    assert "'abc' is not a number" in res.stderr
+    assert "surface 45 deg, K 7142 N/m" in res.stderr
+
+
+@pytest.mark.integration
+def test_real_process_answers_over_socat(socat_pair, spawn, vrkit, tmp_path):
+    a, b = socat_pair
+    stats = tmp_path / "stats.json"
+    vr = spawn(
+        [*vrkit.VR, "--port", a, "--surface", "60", "--stiffness", "7142", "--damping", "0",
+         "--no-window", "--stats-json", str(stats)],
+        name="vr",
+    )  # fmt: skip
+    m = READY.match(vr.wait_for_line("READY", timeout_s=30))
+    assert m, vr.lines
+    assert m["port"] == a and int(m["pid"]) == vr.pid and m["window"] == "none"
+    assert (m["s"], m["k"], m["b"], m["coding"]) == ("60", "7142", "0", "decaff-a")
+    assert len([ln for ln in vr.lines if ln.strip()]) == 1  # nothing else on stdout
+
+    peer = vrkit.Peer(b)
+    try:
+        peer.handshake()
+        assert peer.exchange(40) == 20  # alpha = 20 deg
+        assert peer.exchange(59) == 1
+        assert peer.exchange(60) == 51  # the 1 deg switch-over: F = 0 %
+        assert peer.exchange(61) == 151  # 9.97 N -> 100 %
+        assert peer.exchange(int(StatusCode.HELLO)) == int(StatusCode.HELLO_ACK)  # re-handshake
+        peer.link.send(int(StatusCode.MODE_HOLD))
+        peer.link.send(200 - 5)  # reserved: counted as invalid
+        assert peer.receive_all(0.2) == b""  # no reply to status or invalid bytes
+        assert peer.exchange(45) == 15
+        vr.signal(signal.SIGTERM)
+        assert vr.wait(10) == cli.EXIT_OK
+        assert int(StatusCode.STOP) in peer.receive_all(0.3)  # a clean stop says so
+    finally:
+        peer.close()
+    doc = json.loads(stats.read_text())
+    assert doc["betas"] == 5 and doc["invalid"] == 1 and doc["hellos"] == 2
+    assert doc["reply_latency"]["count"] == 5
+    assert doc["reply_latency"]["median_s"] <= doc["reply_latency"]["max_s"]
+    assert "5 betas answered; reply latency median" in vr.stderr()
+
+
+@pytest.mark.integration
+def test_link_lost_exits_4(spawn, vrkit, tmp_path):
+    a, b = str(tmp_path / "A"), str(tmp_path / "B")
+    socat = spawn(["bash", str(vrkit.REPO / "tools" / "socat_pair.sh"), a, b], name="socat")
+    socat.wait_for_line("PAIR ", timeout_s=10)
+    vr = spawn([*vrkit.VR, "--port", a, "--no-window"], name="vr")
+    vr.wait_for_line("READY", timeout_s=30)
+    socat.stop()  # the cable is pulled
+    assert vr.wait(10) == cli.EXIT_LINK_LOST
+    assert "link lost" in vr.stderr()
+
+
+@pytest.mark.integration
+def test_no_hello_exits_6(socat_pair, spawn, vrkit):
+    a, _ = socat_pair
+    vr = spawn([*vrkit.VR, "--port", a, "--no-window", "--handshake-timeout", "0.3"], name="vr")
+    vr.wait_for_line("READY", timeout_s=30)
+    assert vr.wait(10) == cli.EXIT_HANDSHAKE
+    assert "no HELLO" in vr.stderr()
+
+
+@pytest.mark.integration
+def test_duration_ends_a_scripted_run(socat_pair, spawn, vrkit, tmp_path):
+    a, _ = socat_pair
+    scene = tmp_path / "scene.toml"
+    scene.write_text('[surface]\nposition_deg = 45\n[contact]\ncoding = "decaff-b"\n')
+    vr = spawn([*vrkit.VR, "--port", a, "--no-window", "--scene", str(scene),
+                "--duration", "0.3"], name="vr")  # fmt: skip
+    m = READY.match(vr.wait_for_line("READY", timeout_s=30))
+    assert m and m["s"] == "45" and m["coding"] == "decaff-b"
+    assert vr.wait(10) == cli.EXIT_OK

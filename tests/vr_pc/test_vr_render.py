@@ -1,0 +1,150 @@
+"""Rendering for known beta and surface, checked pixel by pixel (headless EGL and Xvfb).
+
+Every PNG is written under pytest's tmp_path; one of each kind is copied to
+out/screenshots/ so it can be cited.
+"""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from vr_pc import scene as sc
+from vr_pc.contact_model import ContactParams, Surface
+
+pytestmark = pytest.mark.gl
+
+LAYOUT = sc.Layout(900, 600)
+PARAMS = ContactParams()
+
+RENDER = r"""
+import json, sys
+from vr_pc import scene as sc
+from vr_pc.contact_model import ContactModel, ContactParams, Surface
+from vr_pc.view import Window
+jobs = json.loads(sys.argv[1])
+win = Window(900, 600, headless=True)
+for job in jobs:
+    surface = Surface(*job["surface"])
+    model = ContactModel(surface, ContactParams())
+    state = model.update(job["beta"], 0.0)
+    win.draw(sc.build_frame(sc.Frame(surface, model.params, state)))
+    win.save_png(job["path"])
+    win.flip()
+win.close()
+"""
+
+
+def _tip(beta):
+    return sc.finger_px(beta, PARAMS, LAYOUT).tip
+
+
+def _inside_slab(surface, along=0.0):
+    """A point inside the slab: half its depth behind the face, ``along`` px sideways."""
+    f1, f2, b2, b1 = sc.surface_polygon_px(surface, PARAMS, LAYOUT)
+    cx = (f1[0] + f2[0] + b1[0] + b2[0]) / 4
+    cy = (f1[1] + f2[1] + b1[1] + b2[1]) / 4
+    ux, uy = f1[0] - f2[0], f1[1] - f2[1]
+    n = (ux**2 + uy**2) ** 0.5
+    return (cx + along * ux / n, cy + along * uy / n)
+
+
+def test_headless_frames_put_the_fingertip_and_surface_where_the_scene_says(tmp_path, vrkit):
+    jobs = [
+        {"beta": 0, "surface": [90, 71.42, 0], "path": str(tmp_path / "b0.png")},
+        {"beta": 40, "surface": [60, 7142, 650], "path": str(tmp_path / "b40.png")},
+        {"beta": 65, "surface": [60, 7142, 650], "path": str(tmp_path / "b65.png")},
+        {"beta": 150, "surface": [170, 1e5, 0], "path": str(tmp_path / "b150.png")},
+    ]
+    res = subprocess.run(
+        [sys.executable, "-c", RENDER, json.dumps(jobs)], capture_output=True, text=True,
+        timeout=60, env={**os.environ, "PYTHONPATH": str(vrkit.REPO)},
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    for job in jobs:
+        png = vrkit.read_png(job["path"])
+        assert (png.width, png.height) == (900, 600)
+        surface = Surface(*job["surface"])
+        in_contact = job["beta"] > surface.position_deg
+        tip = _tip(job["beta"])
+        want = sc.TIP_CONTACT if in_contact else sc.TIP_FREE
+        assert vrkit.close_to(png.rgb(*tip), want), (job, png.rgb(*tip))
+        assert png.alpha(*tip) == 255
+        if not in_contact:
+            slab = _inside_slab(surface)
+            assert vrkit.close_to(png.rgb(*slab), sc.stiffness_color(surface.stiffness_n_per_m)), (
+                job
+            )
+        # the surface's bright front face, beside the finger
+        f1, f2, _, _ = sc.surface_polygon_px(surface, PARAMS, LAYOUT)
+        face = (f1[0] * 0.9 + f2[0] * 0.1, f1[1] * 0.9 + f2[1] * 0.1)
+        assert vrkit.close_to(png.rgb(*face), sc.SURFACE_FACE, tol=40), job
+        # empty space stays background, opaque
+        assert vrkit.close_to(png.rgb(450, 585), sc.BACKGROUND)
+        assert png.alpha(450, 585) == 255
+    # the finger moved: at beta 0 the tip is where the beta-150 tip is not
+    b0, b150 = vrkit.read_png(jobs[0]["path"]), vrkit.read_png(jobs[3]["path"])
+    assert vrkit.close_to(b150.rgb(*_tip(0)), sc.BACKGROUND)
+    assert not vrkit.close_to(b0.rgb(*_tip(150)), sc.TIP_FREE)
+    vrkit.keep_screenshot(tmp_path / "b65.png", "vr_pc_render_beta65_contact.png")
+
+
+def _run_vr_with_screenshot(socat_pair, spawn, vrkit, tmp_path, beta, extra, env=None):
+    a, b = socat_pair
+    shot = tmp_path / "shot.png"
+    vr = spawn(
+        [*vrkit.VR, "--port", a, "--surface", "60", "--stiffness", "7142", "--damping", "650",
+         "--screenshot", str(shot), *extra],
+        env=env, name="vr",
+    )  # fmt: skip
+    ready = vr.wait_for_line("READY", timeout_s=30)
+    peer = vrkit.Peer(b)
+    try:
+        peer.handshake()
+        reply = peer.exchange(beta)
+        vrkit.wait_for_file(shot, child=vr)
+    finally:
+        peer.close()
+    return vr, ready, shot, reply
+
+
+@pytest.mark.integration
+def test_vr_pc_headless_screenshot_shows_the_received_beta(socat_pair, spawn, vrkit, tmp_path):
+    vr, ready, shot, reply = _run_vr_with_screenshot(
+        socat_pair, spawn, vrkit, tmp_path, 40, ["--headless"]
+    )
+    assert ready.endswith("window=headless") and reply == 20
+    png = vrkit.read_png(shot)
+    assert vrkit.close_to(png.rgb(*_tip(40)), sc.TIP_FREE)
+    wall = Surface(60, 7142, 650)
+    assert vrkit.close_to(png.rgb(*_inside_slab(wall)), sc.stiffness_color(7142))
+    vrkit.keep_screenshot(shot, "vr_pc_headless_beta40.png")
+    vr.signal(15)
+    assert vr.wait(10) == 0
+    assert "screenshot saved to" in vr.stderr()
+
+
+@pytest.mark.integration
+def test_vr_pc_under_xvfb_in_contact(socat_pair, spawn, vrkit, tmp_path, xvfb_display):
+    vr, ready, shot, reply = _run_vr_with_screenshot(
+        socat_pair, spawn, vrkit, tmp_path, 65, [], env={"DISPLAY": xvfb_display}
+    )
+    assert ready.endswith("window=display") and reply == 151
+    png = vrkit.read_png(shot)
+    assert vrkit.close_to(png.rgb(*_tip(65)), sc.TIP_CONTACT)
+    vrkit.keep_screenshot(shot, "vr_pc_xvfb_beta65_contact.png")
+    vr.signal(15)
+    assert vr.wait(10) == 0
+
+
+@pytest.mark.integration
+def test_no_display_exits_5(socat_pair, spawn, vrkit):
+    a, _ = socat_pair
+    env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+    env["DISPLAY"] = ""
+    vr = spawn([*vrkit.VR, "--port", a], env=env, name="vr")
+    assert vr.wait(30) == 5
+    assert "--headless" in vr.stderr() and "xvfb-run" in vr.stderr()
+    assert vr.lines == []  # no READY without a display
