@@ -58,8 +58,23 @@ def _sweep(n: int) -> list[int]:
     return [lo + (i % period if i % period <= hi - lo else period - i % period) for i in range(n)]
 
 
-def one_run(window: str, count: int, interval_s: float, fps: float, tmp: Path) -> dict:
-    a, b = str(tmp / f"{window}-a"), str(tmp / f"{window}-b")
+CONFIGS = {
+    # name: (vr-pc flags, description)
+    "headless": (["--headless"], "headless EGL at --fps, drawing thread SCHED_IDLE (default)"),
+    "headless-normal": (
+        ["--headless", "--render-policy", "normal"],
+        "headless EGL at --fps, drawing thread normal priority",
+    ),
+    "headless-fifo": (
+        ["--headless", "--realtime"],
+        "headless, SCHED_IDLE drawing, SCHED_FIFO responder (root)",
+    ),
+    "none": (["--no-window"], "no window (the serial side alone)"),
+}
+
+
+def one_run(config: str, count: int, interval_s: float, fps: float, tmp: Path, i: int) -> dict:
+    a, b = str(tmp / f"{config}-{i}-a"), str(tmp / f"{config}-{i}-b")
     socat = subprocess.Popen(
         ["bash", str(REPO / "tools" / "socat_pair.sh"), a, b],
         stdout=subprocess.PIPE,
@@ -67,11 +82,11 @@ def one_run(window: str, count: int, interval_s: float, fps: float, tmp: Path) -
         start_new_session=True,
     )
     vr = None
-    stats_path = tmp / f"{window}-stats.json"
-    err_path = tmp / f"{window}-vr.err"
+    stats_path = tmp / f"{config}-{i}-stats.json"
+    err_path = tmp / f"{config}-{i}-vr.err"
     try:
         assert socat.stdout is not None and socat.stdout.readline().startswith("PAIR")
-        flags = ["--headless", "--fps", str(fps)] if window == "headless" else ["--no-window"]
+        flags = [*CONFIGS[config][0], "--fps", str(fps)]
         with open(err_path, "wb") as err:
             vr = subprocess.Popen(
                 [sys.executable, "-m", "vr_pc", "--port", a, "--surface", "60",
@@ -113,19 +128,13 @@ def one_run(window: str, count: int, interval_s: float, fps: float, tmp: Path) -
         vr.send_signal(signal.SIGTERM)
         vr.wait(10)
         vr_stats = json.loads(stats_path.read_text())
-        ms = [r * 1e3 for r in rtts]
         return {
-            "window": window,
-            "count": count,
-            "interval_ms": interval_s * 1e3,
-            "fps_target": fps if window == "headless" else None,
-            "fps_achieved": vr_stats.get("fps"),
-            "rtt_ms_median": statistics.median(ms),
-            "rtt_ms_p99": _percentile(ms, 99),
-            "rtt_ms_p999": _percentile(ms, 99.9),
-            "rtt_ms_max": max(ms),
-            "vr_internal_ms_median": (vr_stats["reply_latency"]["median_s"] or 0) * 1e3,
-            "vr_internal_ms_p99": (vr_stats["reply_latency"]["p99_s"] or 0) * 1e3,
+            "config": config,
+            "rtt_ms": [r * 1e3 for r in rtts],
+            "fps": vr_stats.get("fps") or 0.0,
+            "internal_median_ms": (vr_stats["reply_latency"]["median_s"] or 0) * 1e3,
+            "internal_p99_ms": (vr_stats["reply_latency"]["p99_s"] or 0) * 1e3,
+            "scheduling": _scheduling(err_path.read_text()),
             "mismatches": mismatches,
             "timeouts": timeouts,
         }
@@ -137,22 +146,62 @@ def one_run(window: str, count: int, interval_s: float, fps: float, tmp: Path) -
         socat.wait(5)
 
 
+def _scheduling(stderr: str) -> str:
+    lines = [ln.split(": ", 1)[1] for ln in stderr.splitlines() if "scheduling:" in ln
+             or "drawing thread:" in ln]  # fmt: skip
+    return "; ".join(lines)
+
+
+def summarize(config: str, runs: list[dict], count: int, interval_s: float, fps: float) -> dict:
+    ms = [x for r in runs for x in r["rtt_ms"]]
+    return {
+        "config": config,
+        "description": CONFIGS[config][1],
+        "runs": len(runs),
+        "exchanges_per_run": count,
+        "interval_ms": interval_s * 1e3,
+        "fps_target": fps if config.startswith("headless") else None,
+        "fps_achieved": statistics.median(r["fps"] for r in runs),
+        "rtt_ms_median": statistics.median(ms),
+        "rtt_ms_p99": _percentile(ms, 99),
+        "rtt_ms_p999": _percentile(ms, 99.9),
+        "rtt_ms_max": max(ms),
+        "rtt_ms_p99_per_run": [_percentile(r["rtt_ms"], 99) for r in runs],
+        "vr_internal_ms_median": statistics.median(r["internal_median_ms"] for r in runs),
+        "vr_internal_ms_p99": max(r["internal_p99_ms"] for r in runs),
+        "scheduling": runs[0]["scheduling"],
+        "mismatches": sum(r["mismatches"] for r in runs),
+        "timeouts": sum(r["timeouts"] for r in runs),
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--count", type=int, default=5000, help="exchanges per run (5000)")
+    p.add_argument("--count", type=int, default=3000, help="exchanges per run (3000)")
+    p.add_argument("--repeats", type=int, default=3, help="runs per configuration (3)")
     p.add_argument("--interval-ms", type=float, default=2.0, help="time between betas (2 ms)")
     p.add_argument("--fps", type=float, default=60.0, help="vr-pc frame rate (60)")
+    p.add_argument(
+        "--configs", default=",".join(CONFIGS), help=f"comma-separated, of: {', '.join(CONFIGS)}"
+    )
     args = p.parse_args(argv)
+    configs = [c for c in args.configs.split(",") if c]
+    unknown = [c for c in configs if c not in CONFIGS]
+    if unknown:
+        p.error(f"unknown config {unknown}")
     tmp = Path(tempfile.mkdtemp(prefix="vrbench-"))
-    rows = []
-    for window in ("headless", "none"):
-        r = one_run(window, args.count, args.interval_ms / 1e3, args.fps, tmp)
-        rows.append(r)
-        print(
-            f"  window={window}: median {r['rtt_ms_median']:.3f} ms, p99 {r['rtt_ms_p99']:.3f} ms"
-            f", fps {r['fps_achieved'] or 0:.1f}",
-            flush=True,
-        )
+    runs: dict[str, list[dict]] = {c: [] for c in configs}
+    interval = args.interval_ms / 1e3
+    for i in range(args.repeats):  # interleaved, so slow spells of a shared machine spread out
+        for c in configs:
+            r = one_run(c, args.count, interval, args.fps, tmp, i)
+            runs[c].append(r)
+            print(
+                f"  {c} run {i + 1}/{args.repeats}: median {statistics.median(r['rtt_ms']):.3f} ms"
+                f", p99 {_percentile(r['rtt_ms'], 99):.3f} ms, fps {r['fps']:.1f}",
+                flush=True,
+            )
+    rows = [summarize(c, runs[c], args.count, interval, args.fps) for c in configs]
     head = rows[0]
     ok = (
         head["rtt_ms_median"] <= GOAL_MEDIAN_MS
@@ -165,19 +214,22 @@ def main(argv: list[str] | None = None) -> int:
         "python": sys.version.split()[0],
         "command": "python bench/vr_reply_latency.py " + " ".join(argv or sys.argv[1:]),
         "goals_ms": {"median": GOAL_MEDIAN_MS, "p99": GOAL_P99_MS},
+        "goals_judged_on": head["config"],
         "goals_met": ok,
     }
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "vr_reply_latency.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
     lines = [
-        "| vr-pc window | frames/s | round trip median | p99 | p99.9 | max "
+        "| vr-pc | frames/s | round trip median | p99 (pooled) | p99 per run | p99.9 | max "
         "| inside vr-pc median / p99 | wrong replies |",
-        "|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
+        per_run = ", ".join(f"{x:.2f}" for x in r["rtt_ms_p99_per_run"])
         lines.append(
-            f"| {r['window']} | {r['fps_achieved'] or 0:.1f} | {r['rtt_ms_median']:.3f} ms | "
-            f"{r['rtt_ms_p99']:.3f} ms | {r['rtt_ms_p999']:.3f} ms | {r['rtt_ms_max']:.3f} ms | "
+            f"| {r['config']} | {r['fps_achieved']:.1f} | {r['rtt_ms_median']:.3f} ms | "
+            f"{r['rtt_ms_p99']:.3f} ms | {per_run} | {r['rtt_ms_p999']:.3f} ms | "
+            f"{r['rtt_ms_max']:.3f} ms | "
             f"{r['vr_internal_ms_median']:.3f} / {r['vr_internal_ms_p99']:.3f} ms | "
             f"{r['mismatches'] + r['timeouts']} |"
         )
@@ -185,7 +237,7 @@ def main(argv: list[str] | None = None) -> int:
     (OUT / "vr_reply_latency.md").write_text(table + "\n")
     print(table)
     print(
-        f"goals (window=headless at {args.fps:g} fps): median <= {GOAL_MEDIAN_MS} ms, "
+        f"goals ({head['config']}, {args.fps:g} fps): median <= {GOAL_MEDIAN_MS} ms, "
         f"p99 <= {GOAL_P99_MS} ms: {'met' if ok else 'NOT met'}"
     )
     return 0 if ok else 1

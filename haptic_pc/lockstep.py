@@ -33,7 +33,7 @@ from shared.link import wire_time_s
 from .core import CycleResult, HapticCore
 from .device import Device, EndOfInput, SensorReading
 
-__all__ = ["LockstepResult", "Peer", "as_peer", "run_lockstep"]
+__all__ = ["LockstepResult", "LockstepStepper", "Peer", "as_peer", "run_lockstep"]
 
 #: ``peer(report_byte, t_s) -> command byte or None``.
 Peer = Callable[[int, float], "int | None"]
@@ -53,6 +53,52 @@ def as_peer(fn: Callable[..., int | None]) -> Peer:
     if n >= 2:
         return fn
     return lambda byte, _t: fn(byte)
+
+
+class LockstepStepper:
+    """One lockstep cycle at a time: ``stepper(reading) -> ActuatorCommand``.
+
+    The same exchange model as :func:`run_lockstep` (replies delivered at the
+    first cycle at or after ``t + delay_s``), for callers that own the time
+    loop themselves — e.g. ``experiments run``'s controller hook, which reads
+    the device, calls this, and writes the command. ``last`` is the latest
+    :class:`~haptic_pc.core.CycleResult`.
+    """
+
+    def __init__(
+        self, core: HapticCore, peer: Peer | None, *, delay_s: float = DEFAULT_DELAY_S
+    ) -> None:
+        if not (delay_s >= 0 and math.isfinite(delay_s)):
+            raise ValueError(f"delay_s must be a finite number >= 0, got {delay_s!r}")
+        self.core = core
+        self.peer = peer
+        self.delay_s = delay_s
+        self.pending: collections.deque[tuple[float, int]] = collections.deque()
+        self.invalid_bytes = 0
+        self.last: CycleResult | None = None
+
+    def cycle(self, reading: SensorReading) -> CycleResult:
+        """Deliver due replies, run the core, hand the report byte to the peer."""
+        t = reading.t_s
+        received = []
+        pending = self.pending
+        while pending and pending[0][0] <= t + 1e-12:
+            _, byte = pending.popleft()
+            msg = protocol.decode_command(byte)
+            if isinstance(msg, Invalid):
+                self.invalid_bytes += 1
+            else:
+                received.append(msg)
+        res = self.core.cycle(reading, received)
+        if res.report_byte is not None and self.peer is not None:
+            reply = self.peer(res.report_byte, t + self.delay_s / 2)
+            if reply is not None:
+                pending.append((t + self.delay_s, reply))
+        self.last = res
+        return res
+
+    def __call__(self, reading: SensorReading):
+        return self.cycle(reading).command
 
 
 @dataclass
@@ -166,8 +212,8 @@ def run_lockstep(
         stop_on_peer_stop: end the run when the peer sends STOP.
     """
     rate = rate_hz if rate_hz is not None else core.config.rate_hz
-    if not (rate > 0 and seconds >= 0 and delay_s >= 0 and math.isfinite(delay_s)):
-        raise ValueError("rate must be > 0, seconds and delay_s >= 0")
+    if not (rate > 0 and seconds >= 0):
+        raise ValueError("rate must be > 0 and seconds >= 0")
     n = int(round(seconds * rate))
     dt = 1.0 / rate
     cols = {
@@ -178,20 +224,11 @@ def run_lockstep(
     bools = {k: np.zeros(n, dtype=bool) for k in ("motor_on", "watchdog", "armed")}
     probes: dict[str, list[float]] = collections.defaultdict(list)
     events: list[tuple[float, str]] = []
-    pending: collections.deque[tuple[float, int]] = collections.deque()
-    invalid = 0
+    stepper = LockstepStepper(core, peer, delay_s=delay_s)
     ended = ""
     count = 0
     for k in range(n):
         t = t0_s + k * dt
-        received = []
-        while pending and pending[0][0] <= t + 1e-12:
-            _, byte = pending.popleft()
-            msg = protocol.decode_command(byte)
-            if isinstance(msg, Invalid):
-                invalid += 1
-            else:
-                received.append(msg)
         try:
             reading = device.read(t)
         except EndOfInput as exc:
@@ -199,15 +236,11 @@ def run_lockstep(
             break
         if reading_filter is not None:
             reading = reading_filter(reading)
-        res = core.cycle(reading, received)
+        res = stepper.cycle(reading)
         device.write(res.command)
         if probe is not None:
             for key, val in probe(device).items():
                 probes[key].append(val)
-        if res.report_byte is not None and peer is not None:
-            reply = peer(res.report_byte, t + delay_s / 2)
-            if reply is not None:
-                pending.append((t + delay_s, reply))
         cols["t_s"][k] = res.t_s
         cols["beta_deg"][k] = res.beta_deg
         cols["beta_dot_deg_s"][k] = res.beta_dot_deg_s
@@ -227,6 +260,7 @@ def run_lockstep(
         if stop_on_peer_stop and res.peer_stopped:
             ended = "peer sent STOP"
             break
+    invalid = stepper.invalid_bytes
     trim = {k: v[:count] for k, v in {**cols, **ints, **bools}.items()}
     return LockstepResult(
         **trim,

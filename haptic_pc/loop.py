@@ -9,8 +9,9 @@ nothing else does. Per cycle ``k`` (period ``P = 1 / rate``, deadline
 2. read the device at the cycle's scheduled time ``k P`` (a real DAQ stamps
    its own samples; a simulated world advances on a uniform grid), apply the
    input overrides (foot switch / kill from the terminal or a script);
-3. :meth:`HapticCore.cycle`, write the checked command, send the report
-   byte on exchange cycles, log the row;
+3. :meth:`HapticCore.cycle`, write the checked command, hand the report
+   byte (exchange cycles) to the sender thread (:class:`ReportSender`: a pty
+   write's p99 is ~1 ms), log the row;
 4. wait for the deadline: ``time.sleep`` for all but the last ``spin_s``,
    then spin on ``perf_counter`` (sleep alone overshoots by 50–100 us).
 
@@ -26,6 +27,7 @@ from __future__ import annotations
 import gc
 import math
 import os
+import queue
 import signal
 import sys
 import threading
@@ -50,6 +52,7 @@ __all__ = [
     "LoopOutcome",
     "LoopStats",
     "RealTimeLoop",
+    "ReportSender",
     "TimingRecorder",
     "install_stop_signals",
     "parse_foot_switch_script",
@@ -126,6 +129,44 @@ def request_realtime_priority(priority: int = 50) -> str:
     except (AttributeError, OSError, PermissionError) as exc:
         return f"normal scheduling (SCHED_FIFO refused: {exc})"
     return f"SCHED_FIFO priority {priority}"
+
+
+class ReportSender(threading.Thread):
+    """Writes report bytes on its own thread, so a slow ``write`` never delays a cycle.
+
+    A pty write usually takes ~10 us but its p99 is ~1 ms on a busy machine
+    (the write wakes the peer); done inline, every exchange cycle risked a
+    missed deadline. The control thread only enqueues; the syscall releases
+    the GIL. A failure (:class:`~shared.link.LinkLost`) is kept in ``error``
+    and re-raised by the loop on its next cycle.
+    """
+
+    def __init__(self, endpoint: object) -> None:
+        super().__init__(name="haptic-pc-sender", daemon=True)
+        self.endpoint = endpoint
+        self.q: queue.SimpleQueue[int | None] = queue.SimpleQueue()
+        self.error: BaseException | None = None
+        self.sent = 0
+
+    def send(self, byte: int) -> None:
+        self.q.put(byte)
+
+    def run(self) -> None:
+        while True:
+            byte = self.q.get()
+            if byte is None:
+                return
+            try:
+                self.endpoint.send(byte)
+                self.sent += 1
+            except BaseException as exc:  # noqa: BLE001 - handed to the loop
+                self.error = exc
+                return
+
+    def close(self, timeout_s: float = 1.0) -> None:
+        """Send what is queued, then stop the thread."""
+        self.q.put(None)
+        self.join(timeout_s)
 
 
 class TimingRecorder:
@@ -301,6 +342,9 @@ class RealTimeLoop:
         last: CycleResult | None = None
         reason, code = "finished", EXIT_OK
         timing = self.timing
+        sender = ReportSender(ep) if ep is not None else None
+        if sender is not None:
+            sender.start()
         # Objects alive now (modules, calibration, ...) move to a permanent generation,
         # so a full collection during the run has little to scan.
         gc.collect()
@@ -317,8 +361,11 @@ class RealTimeLoop:
                 reading = self.overrides.apply(device.read(k * period))
                 res = core.cycle(reading, received)
                 device.write(res.command)
-                if res.report_byte is not None and ep is not None:
-                    ep.send(res.report_byte)
+                if sender is not None:
+                    if sender.error is not None:
+                        raise sender.error
+                    if res.report_byte is not None:
+                        sender.send(res.report_byte)
                 if self.log is not None:
                     self.log.write(reading, res)
                 if self.on_cycle is not None:
@@ -356,6 +403,10 @@ class RealTimeLoop:
         finally:
             self._go_safe(last.command.servo_target_v if last is not None else None)
             gc.unfreeze()
+            if sender is not None:
+                sender.close()
+                if sender.error is not None and code == EXIT_OK:
+                    reason, code = f"link lost: {sender.error}", EXIT_LINK
         elapsed = clock() - t0
         stats = LoopStats.from_samples(
             timing.work_s[: timing.n], elapsed, timing.missed, timing.skipped

@@ -172,3 +172,26 @@ def test_lockstep_with_scripted_device_and_contact_model(scripted_device) -> Non
     assert res.mode_fraction("hold") > 0.3
     silent = run_lockstep(make_core(), scripted_device(lambda t: 20.0), None, seconds=0.1)
     assert not silent.motor_on.any() and silent.mode_fraction("safe") == 1.0
+
+
+def test_lockstep_stepper_is_the_same_exchange_model(scripted_device) -> None:
+    from haptic_pc.lockstep import LockstepStepper
+    from vr_pc.contact_model import ContactModel, Surface
+
+    def traj(t: float) -> float:
+        return min(20.0 + 400.0 * max(t - 0.1, 0.0), 100.0)
+
+    ref = run_lockstep(
+        make_core(), scripted_device(traj), ContactModel(Surface(60, 7142, 650)).respond,
+        seconds=0.4, delay_s=0.003,
+    )  # fmt: skip
+    dev = scripted_device(traj)
+    step = LockstepStepper(make_core(), ContactModel(Surface(60, 7142, 650)).respond, delay_s=0.003)
+    betas = []
+    for k in range(400):
+        r = dev.read(k * DT)
+        dev.write(step(r))
+        betas.append(step.last.beta_deg)
+    assert betas == list(ref.beta_deg)
+    with pytest.raises(ValueError):
+        LockstepStepper(make_core(), None, delay_s=-1.0)
