@@ -60,14 +60,10 @@ def _sweep(n: int) -> list[int]:
 
 CONFIGS = {
     # name: (vr-pc flags, description)
-    "headless": (["--headless"], "headless EGL at --fps, drawing thread SCHED_IDLE (default)"),
-    "headless-normal": (
-        ["--headless", "--render-policy", "normal"],
-        "headless EGL at --fps, drawing thread normal priority",
-    ),
+    "headless": (["--headless"], "headless EGL, drawing at --fps"),
     "headless-fifo": (
         ["--headless", "--realtime"],
-        "headless, SCHED_IDLE drawing, SCHED_FIFO responder (root)",
+        "headless EGL at --fps, responder thread SCHED_FIFO (needs root)",
     ),
     "none": (["--no-window"], "no window (the serial side alone)"),
 }

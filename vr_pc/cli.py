@@ -185,6 +185,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     g.add_argument("--fps", type=_positive_float, default=60.0, help="frame rate (default 60)")
     g.add_argument(
+        "--realtime",
+        type=int,
+        nargs="?",
+        const=20,
+        metavar="PRIO",
+        help="SCHED_FIFO for the serial responder thread (root or CAP_SYS_NICE; default "
+        "priority 20); refused quietly otherwise",
+    )
+    g.add_argument(
         "--size", type=_size, default=(900, 600), metavar="WxH", help="window size (900x600)"
     )
 
@@ -337,7 +346,8 @@ def _run(args: argparse.Namespace, settings: Settings) -> int:
             print(f"vr-pc: error: {exc}", file=sys.stderr)
             return EXIT_PORT
         endpoint = Endpoint(link, protocol.decode_report)
-        responder = Responder(endpoint, model, trace=trace).start()
+        responder = Responder(endpoint, model, trace=trace, realtime_priority=args.realtime).start()
+        log.info("responder scheduling: %s", responder.scheduling)
         mode = "none" if window is None else "headless" if args.headless else "display"
         run_info["window"] = mode
         print(ready_line(args.port, settings, mode), flush=True)
@@ -366,17 +376,19 @@ def _run(args: argparse.Namespace, settings: Settings) -> int:
                 while not should_stop():
                     stop.wait(0.05)
             else:
-                latency = [responder.latency(), 0.0]
+                slow = [responder.status(), -1.0]  # link readout, refreshed at 4 Hz
 
                 def make_shapes(now: float):
-                    if now - latency[1] >= 0.5:
-                        latency[0], latency[1] = responder.latency(), now
+                    # the slow readouts change every exchange; re-laying out their
+                    # text every frame would cost the responder CPU time for nothing
+                    if now - slow[1] >= 0.25:
+                        slow[0], slow[1] = responder.status(responder.latency()), now
                     text = notice[0] if now < notice[1] else ""
                     frame = Frame(
                         model.surface,
                         model.params,
                         model.last,
-                        responder.status(latency[0]),
+                        slow[0],
                         trace.window(now),
                         now,
                         text,

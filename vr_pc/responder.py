@@ -26,6 +26,7 @@ from __future__ import annotations
 import collections
 import logging
 import math
+import os
 import threading
 import time
 from collections.abc import Callable
@@ -81,6 +82,9 @@ class Responder:
         poll_s: longest wait on the port before checking for :meth:`stop`.
         latency_window: how many recent latencies the summary covers.
         clock: monotonic seconds for arrival times (the model's t).
+        realtime_priority: ask for SCHED_FIFO at this priority for the
+            responder thread (needs root or CAP_SYS_NICE; refused quietly
+            otherwise, see :attr:`scheduling`). None: normal scheduling.
     """
 
     def __init__(
@@ -92,8 +96,13 @@ class Responder:
         poll_s: float = 0.05,
         latency_window: int = 4096,
         clock: Callable[[], float] = time.perf_counter,
+        realtime_priority: int | None = None,
     ) -> None:
         self.endpoint = endpoint
+        self.realtime_priority = realtime_priority
+        #: What scheduling the thread got (set when it starts).
+        self.scheduling = "not started"
+        self._started = threading.Event()
         self.model = model
         self.trace = trace
         self.poll_s = poll_s
@@ -121,6 +130,7 @@ class Responder:
             raise RuntimeError("responder already started")
         self._thread = threading.Thread(target=self._run, name="vr_pc-responder", daemon=True)
         self._thread.start()
+        self._started.wait(2.0)
         return self
 
     def stop(self, timeout_s: float = 2.0) -> None:
@@ -133,7 +143,23 @@ class Responder:
     def running(self) -> bool:
         return self._thread is not None and self._thread.is_alive()
 
+    def _set_scheduling(self) -> None:
+        if self.realtime_priority is None:
+            self.scheduling = "normal"
+            return
+        try:
+            os.sched_setscheduler(
+                threading.get_native_id(), os.SCHED_FIFO, os.sched_param(self.realtime_priority)
+            )
+        except (OSError, AttributeError) as exc:
+            self.scheduling = f"normal (SCHED_FIFO refused: {exc})"
+            log.warning("responder: %s", self.scheduling)
+        else:
+            self.scheduling = f"SCHED_FIFO priority {self.realtime_priority}"
+
     def _run(self) -> None:
+        self._set_scheduling()
+        self._started.set()
         try:
             while not self._stop.is_set():
                 self.service(self.poll_s)

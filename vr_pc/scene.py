@@ -393,7 +393,12 @@ def _link_line(link: LinkStatus) -> tuple[str, Color]:
     if link.peer_stopped:
         return "haptic_pc stopped (STOP received)", WARN
     since = link.seconds_since_byte
-    ago = "never" if math.isinf(since) else f"{since * 1e3:.0f} ms ago"
+    if math.isinf(since):
+        ago = "never"
+    elif since < 0.1:
+        ago = "< 0.1 s ago"
+    else:
+        ago = f"{since:.1f} s ago"
     color = OK if since < LinkStatus.STALE_S else WARN
     return f"link ok, last byte {ago}, invalid {link.invalid}", color
 
@@ -458,7 +463,7 @@ def _readout(frame: Frame, layout: Layout, out: _Layers) -> None:
     text(f"haptic_pc mode: {mode if mode else 'unknown'}", BAD if mode == "safe" else TEXT, 11, 10)
     msg, color = _link_line(frame.link)
     text(msg, color, 10)
-    text(f"exchange {frame.link.exchange_hz:.1f} Hz   betas {frame.link.betas}", TEXT, 10, 5)
+    text(f"exchange {frame.link.exchange_hz:.0f} Hz   betas {frame.link.betas}", TEXT, 10, 5)
     text(
         f"reply latency median {_fmt_latency(frame.link.latency_median_s)}"
         f"  p99 {_fmt_latency(frame.link.latency_p99_s)}",

@@ -155,9 +155,9 @@ def test_build_frame_decaff_b_and_no_beta_yet():
     [
         (sc.LinkStatus(port="/dev/x"), "waiting for haptic_pc on /dev/x (HELLO)", sc.WARN),
         (sc.LinkStatus(handshaken=True, seconds_since_byte=0.012, invalid=3),
-         "link ok, last byte 12 ms ago, invalid 3", sc.OK),
+         "link ok, last byte < 0.1 s ago, invalid 3", sc.OK),
         (sc.LinkStatus(handshaken=True, seconds_since_byte=2.0),
-         "link ok, last byte 2000 ms ago, invalid 0", sc.WARN),
+         "link ok, last byte 2.0 s ago, invalid 0", sc.WARN),
         (sc.LinkStatus(handshaken=True, peer_stopped=True), "haptic_pc stopped (STOP received)",
          sc.WARN),
         (sc.LinkStatus(lost="gone"), "link LOST: gone", sc.BAD),
@@ -176,7 +176,7 @@ def test_readout_shows_mode_rate_and_latency():
     )  # fmt: skip
     texts = _texts(sc.build_frame(_frame(40, link=link)))
     assert "haptic_pc mode: hold" in texts
-    assert "exchange 29.0 Hz   betas 100" in texts
+    assert "exchange 29 Hz   betas 100" in texts
     assert "reply latency median 45 µs  p99 1.50 ms" in texts
     assert StatusCode.MODE_HOLD  # the mode names come from the protocol's codes
 
