@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import json
 import logging
 import math
@@ -35,7 +36,7 @@ from . import live_controls
 from .contact_model import CODINGS, ContactModel, ContactParams, Surface
 from .menu import MenuAborted, SceneFileError, Settings, load_scene_file, run_menu, summary
 from .responder import Responder
-from .scene import Frame, Layout, Trace, build_frame
+from .scene import Frame, Layout, LinkStatus, Trace, build_frame
 
 log = logging.getLogger("vr_pc")
 
@@ -340,6 +341,11 @@ def _run(args: argparse.Namespace, settings: Settings) -> int:
             except DisplayUnavailable as exc:
                 print(f"vr-pc: error: {exc}", file=sys.stderr)
                 return EXIT_DISPLAY
+            # one warm-up frame: shaders, glyph atlas and layout caches get built now
+            warm = Frame(model.surface, model.params, None, LinkStatus(port=args.port))
+            window.draw(build_frame(warm, Layout(*args.size)))
+            window.flip()
+        _freeze_garbage()
         try:
             link = open_link(args.port, args.baud, pace=args.pace)
         except PortUnavailable as exc:
@@ -441,6 +447,19 @@ def _run(args: argparse.Namespace, settings: Settings) -> int:
         if window is not None:
             window.close()
         sys.setswitchinterval(old_switch)
+        gc.unfreeze()  # main() may run inside another program (tests)
+
+
+def _freeze_garbage() -> None:
+    """Collect once, then exempt everything alive from future collections.
+
+    A full (generation 2) collection of the ~37,000 objects pyglet and the
+    scene leave alive takes about 8 ms here, holding the interpreter lock:
+    the responder thread could not answer for that long. After
+    ``gc.freeze()`` later collections only scan what was allocated since.
+    """
+    gc.collect()
+    gc.freeze()
 
 
 def _ms(s: float | None) -> str:
