@@ -66,7 +66,10 @@ EXIT_DEVICE = 5
 
 @dataclass
 class InputOverrides:
-    """Inputs forced from outside the device (the terminal, a script), thread-safe enough.
+    """Inputs forced from outside the device (the terminal, a script).
+
+    The terminal thread writes single attributes and the loop reads them; each
+    assignment is atomic under the GIL, and a change acts on the next cycle.
 
     The foot switch used is the device's AND this one (either can release
     it); kill is the device's OR this one. ``foot_switch_script`` is a list of

@@ -9,13 +9,19 @@ plumbing, safety and the control laws' geometry without the simulated world.
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable
+import os
 
-import pytest
+# The simulation's matrix exponentials run 3-8x slower with BLAS worker threads on
+# this 2-core machine; this only helps if numpy is not loaded yet (set it in ./run).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from haptic_pc.calibration import Calibration
-from haptic_pc.device import ActuatorCommand, Device, DriveMode, SensorReading
+import math  # noqa: E402
+from collections.abc import Callable  # noqa: E402
+
+import pytest  # noqa: E402
+
+from haptic_pc.calibration import Calibration  # noqa: E402
+from haptic_pc.device import ActuatorCommand, Device, DriveMode, SensorReading  # noqa: E402
 
 V_MAX = 5.0
 
