@@ -228,3 +228,35 @@ def test_scene_and_menu_modules_do_not_import_pyglet():
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env={})
     assert res.returncode == 0, res.stdout + res.stderr
+
+
+def test_screenshot_schedule_once_waits_for_the_first_beta():
+    from vr_pc.view import ScreenshotSchedule
+
+    s = ScreenshotSchedule("x.png", max_wait_s=5.0)
+    assert not s.due(0.0, have_beta=False)
+    assert not s.due(1.0, have_beta=False)
+    assert s.due(1.5, have_beta=True)
+    s.mark_saved(1.5)
+    assert not s.due(9.0, have_beta=True)  # once
+    late = ScreenshotSchedule("x.png", max_wait_s=5.0)
+    late.due(0.0, False)
+    assert late.due(5.0, have_beta=False)  # nothing arrived: save the start screen anyway
+
+
+def test_screenshot_schedule_every_n_seconds_and_on_request():
+    from vr_pc.view import ScreenshotSchedule
+
+    s = ScreenshotSchedule("x.png", every_s=2.0)
+    assert s.due(0.0, False)
+    s.mark_saved(0.0)
+    assert not s.due(1.9, True)
+    assert s.due(2.0, True)
+    s.mark_saved(2.0)
+    assert s.saved == 2
+    key_only = ScreenshotSchedule("x.png", auto=False)
+    assert not key_only.due(0.0, True)
+    key_only.request()  # the S key
+    assert key_only.due(0.1, True)
+    key_only.mark_saved(0.1)
+    assert not key_only.due(0.2, True)
