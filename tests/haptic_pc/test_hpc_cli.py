@@ -154,3 +154,26 @@ def test_link_loss_exits_3_with_a_message(spawn, tmp_path) -> None:
     socat.stop()  # the cable is pulled
     assert hp.wait(20) == 3
     assert "link lost" in hp.stderr()
+
+
+@pytest.mark.parametrize(
+    "extra, name, attrs",
+    [
+        ([], "decaff-a", {"alpha_star_deg": 30.0, "alpha_max_deg": 50.0}),
+        (["--alpha-star", "20"], "decaff-a", {"alpha_star_deg": 20.0}),
+        ([], "decaff-b", {"alpha_star_deg": 10.0, "half_sample_correction": True}),
+        (["--no-half-sample-correction"], "decaff-b", {"half_sample_correction": False}),
+        (["--lead", "1.0"], "traditional", {"lead_deg": 1.0}),
+        (["--k-pulse", "300", "--k-v", "6.5"], "braking-pulse",
+         {"k_pulse_n_per_m": 300.0, "k_v_n_s_per_m": 6.5}),
+        ([], "passivity", {"lead_deg": 0.5}),
+    ],
+)  # fmt: skip
+def test_controller_options_reach_the_controller(extra, name, attrs) -> None:
+    from haptic_pc.cli import _build_controller
+
+    args = build_parser().parse_args(["--port", "x", "--controller", name, *extra])
+    ctl = _build_controller(args)
+    assert ctl.name == name
+    for key, value in attrs.items():
+        assert getattr(ctl, key) == value, key

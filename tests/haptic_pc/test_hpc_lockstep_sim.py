@@ -143,3 +143,25 @@ def test_watchdog_trips_within_its_timeout_with_the_simulated_device(sim_calibra
     assert any("link watchdog" in msg for _, msg in res.events)
     after = res.t_s > trip + 0.3 + 0.002  # after the retraction phase: motor off
     assert not res.motor_on[after].any()
+
+
+def test_simulated_backend_from_a_scene_file(tmp_path, sim_calibration) -> None:
+    from haptic_pc.backends import BackendUnavailable, open_device
+
+    scene = tmp_path / "wall.toml"
+    scene.write_text(
+        '[scene]\nname = "t"\nduration_s = 1.0\n'
+        '[world]\ndrum = "servo"\ninitial_drum_deg = 80.0\n'
+        '[operator]\nscript = "slow_approach"\nstart_deg = 20.0\ntarget_deg = 100.0\n'
+        "speed_deg_s = 100.0\n"
+    )
+    dev = open_device("simulated", scene=str(scene))
+    core = HapticCore(
+        sim_calibration, make_controller("decaff-a"),
+        servo_min_v=dev.servo_min_v, servo_max_v=dev.servo_max_v,
+    )  # fmt: skip
+    res = run_lockstep(core, dev, ContactModel(RIGID).respond, seconds=1.0)
+    assert res.peak_penetration_deg(SURFACE_DEG) <= 1.0 and res.mode_fraction("hold") > 0.2
+    scene.write_text('[world]\ndrum = "sideways"\n')
+    with pytest.raises(BackendUnavailable, match="drum"):
+        open_device("simulated", scene=str(scene))
