@@ -90,7 +90,8 @@ def test_full_run_against_vr_pc(socat_pair, spawn, tmp_path) -> None:
         [*HAPTIC, "--port", a, "--controller", "decaff-a", "--operator", "slow",
          "--operator-param", "speed_deg_s=200", "--operator-param", "target_deg=90",
          "--exchange-hz", "29", "--seconds", "1.5", "--log", str(log),
-         "--save-calibration", str(cal), "--report-every", "0.5"],
+         "--save-calibration", str(cal), "--report-every", "0.5",
+         "--watchdog", "2"],  # a stalled CI machine must not trip the watchdog here
         name="haptic",
     )  # fmt: skip
     ready = hp.wait_for_line("READY ", timeout_s=60)

@@ -16,6 +16,7 @@ from haptic_pc.cycle_log import COLUMNS, CycleLog
 from haptic_pc.device import EndOfInput
 from haptic_pc.loop import InputOverrides, LoopStats, RealTimeLoop, parse_foot_switch_script
 from haptic_pc.replay import ReplayDevice, ReplayError
+from haptic_pc.safety import SafetyConfig
 from shared.endpoint import Endpoint
 from shared.link import LinkLost, memory_link_pair
 from vr_pc.contact_model import ContactModel, Surface
@@ -48,9 +49,9 @@ def test_loop_runs_fixed_cycle_count_exchanges_and_logs(tmp_path, scripted_devic
     try:
         ep = Endpoint(a, protocol.decode_command)
         ep.initiate_handshake(2.0)
-        core = HapticCore(
-            nominal_cal, make_controller("decaff-a"), config=CoreConfig(exchange_every=10)
-        )
+        # a 2 s watchdog: a stalled CI machine must not drop the kinematic wall here
+        cfg = CoreConfig(exchange_every=10, safety=SafetyConfig(watchdog_s=2.0))
+        core = HapticCore(nominal_cal, make_controller("decaff-a"), config=cfg)
         log_path = tmp_path / "run.csv"
         messages = []
         with CycleLog(log_path) as log:
