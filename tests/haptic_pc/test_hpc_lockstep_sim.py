@@ -165,3 +165,15 @@ def test_simulated_backend_from_a_scene_file(tmp_path, sim_calibration) -> None:
     scene.write_text('[world]\ndrum = "sideways"\n')
     with pytest.raises(BackendUnavailable, match="drum"):
         open_device("simulated", scene=str(scene))
+
+
+def test_run_simulated_wires_device_core_and_contact_model(sim_calibration) -> None:
+    from haptic_pc.simulated import run_simulated
+
+    res = run_simulated(
+        "decaff-b", RIGID, approach(60.0, target_deg=80.0), seconds=1.5,
+        calibration=sim_calibration, world_options={"slew_limit_m_per_s": 1.5},
+    )  # fmt: skip
+    assert set(res.probes) == {"true_deg", "true_drum_deg"}
+    assert (res.command_byte == 225).any()  # the contact model was told to send zone codes
+    assert res.mode_fraction("hold") > 0.3
