@@ -66,7 +66,30 @@ CONFIGS = {
         "headless EGL at --fps, responder thread SCHED_FIFO (needs root)",
     ),
     "none": (["--no-window"], "no window (the serial side alone)"),
+    "floor": ([], "not vr-pc: a 20-line select/read/write responder, the machine's floor"),
 }
+
+#: The floor: the same replies from the least Python can do (no threads, no
+#: pyserial, no window), so a slow spell of the machine shows as such.
+FLOOR = r"""
+import os, select, sys, termios, tty
+from vr_pc.contact_model import ContactModel, ContactParams, Surface
+fd = os.open(sys.argv[1], os.O_RDWR | os.O_NOCTTY)
+tty.setraw(fd)
+termios.tcflush(fd, termios.TCIFLUSH)
+model = ContactModel(Surface(60.0, 7142.0, 0.0), ContactParams())
+print("READY floor", flush=True)
+while True:
+    r, _, _ = select.select([fd], [], [], 1.0)
+    if not r:
+        continue
+    data = os.read(fd, 64)
+    if not data:
+        break
+    out = bytes(x for x in (model.respond(b, 0.0) for b in data) if x is not None)
+    if out:
+        os.write(fd, out)
+"""
 
 
 def one_run(config: str, count: int, interval_s: float, fps: float, tmp: Path, i: int) -> dict:
@@ -82,13 +105,16 @@ def one_run(config: str, count: int, interval_s: float, fps: float, tmp: Path, i
     err_path = tmp / f"{config}-{i}-vr.err"
     try:
         assert socat.stdout is not None and socat.stdout.readline().startswith("PAIR")
-        flags = [*CONFIGS[config][0], "--fps", str(fps)]
+        if config == "floor":
+            cmd = [sys.executable, "-c", FLOOR, a]
+        else:
+            cmd = [sys.executable, "-m", "vr_pc", "--port", a, "--surface", "60",
+                   "--stiffness", "7142", "--damping", "0", "--stats-json", str(stats_path),
+                   *CONFIGS[config][0], "--fps", str(fps)]  # fmt: skip
         with open(err_path, "wb") as err:
             vr = subprocess.Popen(
-                [sys.executable, "-m", "vr_pc", "--port", a, "--surface", "60",
-                 "--stiffness", "7142", "--damping", "0", "--stats-json", str(stats_path),
-                 *flags],
-                stdout=subprocess.PIPE, stderr=err, text=True, cwd=REPO, start_new_session=True,
+                cmd, stdout=subprocess.PIPE, stderr=err, text=True, cwd=REPO,
+                start_new_session=True,
             )  # fmt: skip
         assert vr.stdout is not None
         ready = vr.stdout.readline()
@@ -123,7 +149,10 @@ def one_run(config: str, count: int, interval_s: float, fps: float, tmp: Path, i
         link.close()
         vr.send_signal(signal.SIGTERM)
         vr.wait(10)
-        vr_stats = json.loads(stats_path.read_text())
+        if config == "floor":
+            vr_stats = {"fps": 0.0, "reply_latency": {"median_s": None, "p99_s": None}}
+        else:
+            vr_stats = json.loads(stats_path.read_text())
         return {
             "config": config,
             "rtt_ms": [r * 1e3 for r in rtts],
@@ -178,7 +207,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--interval-ms", type=float, default=2.0, help="time between betas (2 ms)")
     p.add_argument("--fps", type=float, default=60.0, help="vr-pc frame rate (60)")
     p.add_argument(
-        "--configs", default=",".join(CONFIGS), help=f"comma-separated, of: {', '.join(CONFIGS)}"
+        "--configs",
+        default="headless,headless-fifo,none,floor",
+        help=f"comma-separated, of: {', '.join(CONFIGS)}",
     )
     args = p.parse_args(argv)
     configs = [c for c in args.configs.split(",") if c]

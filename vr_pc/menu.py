@@ -30,11 +30,19 @@ Scene files are TOML::
 Other tables (a shared scene may describe the operator or the device for
 haptic_pc) are ignored; unknown keys inside these two are errors, so a typo
 is not silently dropped.
+
+The simulation's scene files (``scenes/*.toml``) describe the surface as a
+sampled ``[wall]`` instead; a file with a ``[wall]`` table and no
+``[surface]`` table is read from it (``surface_deg``, ``stiffness_n_per_m``,
+``damping_n_s_per_m``, ``force_max_n``; its other keys belong to the
+simulator), so ``vr-pc --scene scenes/factorial_Khi_Bhi_S29.toml`` shows the
+same surface the simulated run used.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 import sys
 import tomllib
@@ -227,6 +235,12 @@ def summary(settings: Settings) -> str:
 
 _SURFACE_KEYS = {"position_deg", "stiffness_n_per_m", "damping_n_s_per_m"}
 _CONTACT_KEYS = {f.name for f in dataclasses.fields(ContactParams)}
+#: The simulation's ``[wall]`` keys -> this file's ``[surface]`` keys.
+_WALL_KEYS = {
+    "surface_deg": "position_deg",
+    "stiffness_n_per_m": "stiffness_n_per_m",
+    "damping_n_s_per_m": "damping_n_s_per_m",
+}
 
 
 def load_scene_file(path: str, base: Settings = Settings()) -> Settings:
@@ -240,6 +254,16 @@ def load_scene_file(path: str, base: Settings = Settings()) -> Settings:
         raise SceneFileError(f"scene file {path!r} is not valid TOML: {exc}") from exc
     surf = doc.get("surface", {})
     cont = doc.get("contact", {})
+    wall = doc.get("wall")
+    if "surface" not in doc and isinstance(wall, dict):
+        surf = {mine: wall[theirs] for theirs, mine in _WALL_KEYS.items() if theirs in wall}
+        if "force_max_n" in wall and isinstance(cont, dict) and "f_max_n" not in cont:
+            cont = {**cont, "f_max_n": wall["force_max_n"]}
+    if "surface" not in doc and not isinstance(wall, dict):
+        logging.getLogger("vr_pc").warning(
+            "scene file %s has no [surface] or [wall] table: the surface keeps its other values",
+            path,
+        )
     for name, table, allowed in (
         ("surface", surf, _SURFACE_KEYS),
         ("contact", cont, _CONTACT_KEYS),

@@ -152,6 +152,19 @@ def test_bad_scene_files(tmp_path, text, message):
     assert message in str(exc.value) and "bad.toml" in str(exc.value)
 
 
+def test_simulation_scene_with_a_wall_table(tmp_path):
+    # the simulation's scene format (scenes/*.toml): the surface is a sampled [wall]
+    p = tmp_path / "factorial.toml"
+    p.write_text(
+        '[scene]\nname = "f"\n[world]\ndrum = "none"\n'
+        "[wall]\nsurface_deg = 49.0\nstiffness_n_per_m = 7142.0\ndamping_n_s_per_m = 246.0\n"
+        "sample_rate_hz = 29.0\nforce_max_n = 8.0\n"
+    )
+    got = load_scene_file(str(p))
+    assert got.surface == Surface(49.0, 7142.0, 246.0)
+    assert got.params.f_max_n == 8.0
+
+
 def test_missing_scene_file():
     with pytest.raises(SceneFileError, match="cannot read"):
         load_scene_file("/nonexistent/scene.toml")
