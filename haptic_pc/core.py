@@ -18,7 +18,10 @@ One :meth:`HapticCore.cycle`:
 4. the command is mapped to volts and passed through
    :func:`~haptic_pc.device.checked_command` — nothing NaN or out of range
    reaches the actuator;
-5. on every ``exchange_every``-th cycle, the byte to send (beta, whole deg).
+5. on every ``exchange_every``-th cycle, the byte to send (beta, whole deg)
+   and, when the mode changed since it was last reported, the mode code
+   (``MODE_FREE`` / ``HOLD`` / ``FORCE`` / ``SAFE``) to send after it, for the
+   display's readout (vr_pc never answers it).
 """
 
 from __future__ import annotations
@@ -46,6 +49,12 @@ __all__ = ["CoreConfig", "CycleResult", "HapticCore", "exchange_every_for"]
 
 BETA_MAX_DEG = float(protocol.BETA_MAX_DEG)
 _ZONE_CODES = (StatusCode.ZONE_EMPTY, StatusCode.ZONE_OCCUPIED)
+_MODE_CODES = {
+    ControlMode.FREE: int(StatusCode.MODE_FREE),
+    ControlMode.HOLD: int(StatusCode.MODE_HOLD),
+    ControlMode.FORCE: int(StatusCode.MODE_FORCE),
+    ControlMode.SAFE: int(StatusCode.MODE_SAFE),
+}
 
 
 def exchange_every_for(rate_hz: float, exchange_hz: float) -> int:
@@ -70,12 +79,15 @@ class CoreConfig:
             12-bit pot over 180 deg is 0.044 deg per count: over 1 ms that is
             44 deg/s of noise per count, over 10 ms 4.4 deg/s).
         safety: the safety layer's parameters.
+        report_mode: send the controller mode to the display when it changes
+            (one extra byte after that exchange's beta).
     """
 
     rate_hz: float = 1000.0
     exchange_every: int = 34
     velocity_window: int = 10
     safety: SafetyConfig = SafetyConfig()
+    report_mode: bool = True
 
     def __post_init__(self) -> None:
         if not (self.rate_hz > 0 and math.isfinite(self.rate_hz)):
@@ -107,6 +119,8 @@ class CycleResult:
         duty: PWM duty after safety, 0..1.
         command: the checked actuator command (what to write to the device).
         report_byte: the byte to send to the display machine this cycle, or None.
+        mode_report: a ``MODE_*`` status byte to send after ``report_byte``
+            (the mode changed since it was last reported), or None.
         last_command_byte: the latest valid command byte received, or None.
         force_percent: the latest force code's percent, or None after a
             pre-contact code.
@@ -126,6 +140,7 @@ class CycleResult:
     duty: float
     command: ActuatorCommand
     report_byte: int | None
+    mode_report: int | None
     last_command_byte: int | None
     force_percent: int | None
     armed: bool
@@ -182,6 +197,7 @@ class HapticCore:
         self._force: int | None = None
         self._peer_stopped = False
         self._in_force = False
+        self._mode_reported: int | None = None
 
     # -- pieces ------------------------------------------------------------
 
@@ -289,13 +305,16 @@ class HapticCore:
             cmd = safe_command(hi if target_v != target_v else min(max(target_v, lo), hi))
             duty = 0.0
 
-        report = None
+        report = mode_report = None
         if self.cycles % self.config.exchange_every == 0:
             if finger_ok:
                 report = protocol.encode_report(beta)
                 self._beta_sent = float(report)
             else:
                 report = int(StatusCode.KEEPALIVE)
+            code = _MODE_CODES[out.mode]
+            if self.config.report_mode and code != self._mode_reported:
+                mode_report = self._mode_reported = code
         self.cycles += 1
         events = self.safety.take_events()
         return CycleResult(
@@ -308,6 +327,7 @@ class HapticCore:
             duty=duty,
             command=cmd,
             report_byte=report,
+            mode_report=mode_report,
             last_command_byte=self._last_cmd_byte,
             force_percent=self._force,
             armed=decision.armed,

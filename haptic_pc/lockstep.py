@@ -94,6 +94,10 @@ class LockstepStepper:
             reply = self.peer(res.report_byte, t + self.delay_s / 2)
             if reply is not None:
                 pending.append((t + self.delay_s, reply))
+            if res.mode_report is not None:
+                reply = self.peer(res.mode_report, t + self.delay_s / 2)
+                if reply is not None:  # a display never answers a mode report
+                    pending.append((t + self.delay_s, reply))
         self.last = res
         return res
 

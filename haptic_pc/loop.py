@@ -369,6 +369,8 @@ class RealTimeLoop:
                         raise sender.error
                     if res.report_byte is not None:
                         sender.send(res.report_byte)
+                        if res.mode_report is not None:
+                            sender.send(res.mode_report)
                 if self.log is not None:
                     self.log.write(reading, res)
                 if self.on_cycle is not None:

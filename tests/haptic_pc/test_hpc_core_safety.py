@@ -195,3 +195,29 @@ def test_lockstep_stepper_is_the_same_exchange_model(scripted_device) -> None:
     assert betas == list(ref.beta_deg)
     with pytest.raises(ValueError):
         LockstepStepper(make_core(), None, delay_s=-1.0)
+
+
+def test_mode_is_reported_to_the_display_when_it_changes(scripted_device) -> None:
+    from vr_pc.contact_model import ContactModel, Surface
+
+    model = ContactModel(Surface(60, 7142, 650))
+    sent = []
+
+    def peer(byte: int, t: float):
+        sent.append(byte)
+        return model.respond(byte, t)
+
+    dev = scripted_device(lambda t: min(20.0 + 400.0 * max(t - 0.1, 0.0), 100.0))
+    res = run_lockstep(make_core(), dev, peer, seconds=0.4)
+    modes = [b for b in sent if b >= 200]
+    assert modes[:2] == [int(StatusCode.MODE_SAFE), int(StatusCode.MODE_FREE)]
+    assert int(StatusCode.MODE_HOLD) in modes
+    assert all(a != b for a, b in zip(modes, modes[1:], strict=False))  # only changes
+    assert model.haptic_mode == "hold"
+    assert res.invalid_bytes == 0
+    quiet = HapticCore(
+        Calibration.nominal(),
+        make_controller("decaff-a"),
+        config=CoreConfig(exchange_every=10, report_mode=False),
+    )
+    assert quiet.cycle(reading(0.0, 20.0)).mode_report is None
