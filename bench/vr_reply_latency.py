@@ -60,10 +60,13 @@ def _sweep(n: int) -> list[int]:
 
 CONFIGS = {
     # name: (vr-pc flags, description)
-    "headless": (["--headless"], "headless EGL, drawing at --fps"),
-    "headless-fifo": (
-        ["--headless", "--realtime"],
-        "headless EGL at --fps, responder thread SCHED_FIFO (needs root)",
+    "headless": (
+        ["--headless"],
+        "headless EGL at --fps; responder SCHED_FIFO (the default, when permitted)",
+    ),
+    "headless-normal": (
+        ["--headless", "--no-realtime"],
+        "headless EGL at --fps; responder at normal priority",
     ),
     "none": (["--no-window"], "no window (the serial side alone)"),
     "floor": ([], "not vr-pc: a 20-line select/read/write responder, the machine's floor"),
@@ -208,7 +211,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--fps", type=float, default=60.0, help="vr-pc frame rate (60)")
     p.add_argument(
         "--configs",
-        default="headless,headless-fifo,none,floor",
+        default="headless,headless-normal,none,floor",
         help=f"comma-separated, of: {', '.join(CONFIGS)}",
     )
     args = p.parse_args(argv)

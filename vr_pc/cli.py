@@ -64,6 +64,8 @@ EXIT_CODES = {
 #: default (5 ms) lets the rendering thread keep the interpreter for up to
 #: 5 ms while a byte waits; 0.2 ms bounds that wait well below the 2 ms p99 goal.
 SWITCH_INTERVAL_S = 2e-4
+#: SCHED_FIFO priority of the responder thread unless --no-realtime.
+DEFAULT_RT_PRIORITY = 20
 
 
 def _positive_float(text: str) -> float:
@@ -83,6 +85,16 @@ def _number(text: str) -> float:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
     if not math.isfinite(v):
         raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return v
+
+
+def _priority(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if not 1 <= v <= 99:
+        raise argparse.ArgumentTypeError(f"{text!r}: SCHED_FIFO priorities are 1..99")
     return v
 
 
@@ -146,6 +158,24 @@ def build_parser() -> argparse.ArgumentParser:
         help="exit with code 6 if no HELLO arrives within S seconds (default: wait forever)",
     )
 
+    rt = g.add_mutually_exclusive_group()
+    rt.add_argument(
+        "--realtime",
+        type=_priority,
+        default=DEFAULT_RT_PRIORITY,
+        metavar="PRIO",
+        help="SCHED_FIFO priority of the serial responder thread (default "
+        f"{DEFAULT_RT_PRIORITY}; needs root or CAP_SYS_NICE, else normal scheduling "
+        "with a warning). The thread blocks on the port and works ~50 µs per byte",
+    )
+    rt.add_argument(
+        "--no-realtime",
+        dest="realtime",
+        action="store_const",
+        const=None,
+        help="normal scheduling for the responder thread",
+    )
+
     g = p.add_argument_group("surface and contact model")
     g.add_argument("--surface", type=_number, metavar="DEG", help="surface position 0..180 deg")
     g.add_argument("--stiffness", type=_number, metavar="K", help="stiffness K, N/m (>= 0)")
@@ -185,15 +215,6 @@ def build_parser() -> argparse.ArgumentParser:
         "that shows a received finger angle)",
     )
     g.add_argument("--fps", type=_positive_float, default=60.0, help="frame rate (default 60)")
-    g.add_argument(
-        "--realtime",
-        type=int,
-        nargs="?",
-        const=20,
-        metavar="PRIO",
-        help="SCHED_FIFO for the serial responder thread (root or CAP_SYS_NICE; default "
-        "priority 20); refused quietly otherwise",
-    )
     g.add_argument(
         "--size", type=_size, default=(900, 600), metavar="WxH", help="window size (900x600)"
     )

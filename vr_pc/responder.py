@@ -152,8 +152,8 @@ class Responder:
                 threading.get_native_id(), os.SCHED_FIFO, os.sched_param(self.realtime_priority)
             )
         except (OSError, AttributeError) as exc:
-            self.scheduling = f"normal (SCHED_FIFO refused: {exc})"
-            log.warning("responder: %s", self.scheduling)
+            self.scheduling = f"normal (SCHED_FIFO refused: {exc}; run as root for it)"
+            log.info("responder thread: %s", self.scheduling)
         else:
             self.scheduling = f"SCHED_FIFO priority {self.realtime_priority}"
 
