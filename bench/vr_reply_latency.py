@@ -42,6 +42,8 @@ from shared.link import open_link  # noqa: E402
 from vr_pc.contact_model import ContactModel, ContactParams, Surface  # noqa: E402
 
 SURFACE = Surface(60.0, 7142.0, 0.0)
+#: SCHED_FIFO priority for socat (the "cable"); 0 = normal. Set from --socat-priority.
+SOCAT_PRIORITY = [0]
 GOAL_MEDIAN_MS = 0.3
 GOAL_P99_MS = 2.0
 
@@ -70,7 +72,24 @@ CONFIGS = {
     ),
     "none": (["--no-window"], "no window (the serial side alone)"),
     "floor": ([], "not vr-pc: a 20-line select/read/write responder, the machine's floor"),
+    "floor-load": (
+        [],
+        "the floor responder beside a separate process that spins 2.5 ms of every 16.7 ms "
+        "(the CPU vr-pc spends drawing at 60 fps), to show what any such load costs here",
+    ),
 }
+
+#: A stand-in for the drawing load, in its own process (no GIL shared).
+BURNER = r"""
+import time
+nxt = time.perf_counter()
+while True:
+    t = time.perf_counter()
+    while time.perf_counter() - t < 0.0025:
+        pass
+    nxt += 1 / 60
+    time.sleep(max(0.0, nxt - time.perf_counter()))
+"""
 
 #: The floor: the same replies from the least Python can do (no threads, no
 #: pyserial, no window), so a slow spell of the machine shows as such.
@@ -97,18 +116,25 @@ while True:
 
 def one_run(config: str, count: int, interval_s: float, fps: float, tmp: Path, i: int) -> dict:
     a, b = str(tmp / f"{config}-{i}-a"), str(tmp / f"{config}-{i}-b")
+    chrt = ["chrt", "-f", str(SOCAT_PRIORITY[0])] if SOCAT_PRIORITY[0] else []
     socat = subprocess.Popen(
-        ["bash", str(REPO / "tools" / "socat_pair.sh"), a, b],
+        [*chrt, "bash", str(REPO / "tools" / "socat_pair.sh"), a, b],
         stdout=subprocess.PIPE,
         text=True,
         start_new_session=True,
     )
     vr = None
+    burner = None
     stats_path = tmp / f"{config}-{i}-stats.json"
     err_path = tmp / f"{config}-{i}-vr.err"
     try:
         assert socat.stdout is not None and socat.stdout.readline().startswith("PAIR")
-        if config == "floor":
+        if config == "floor-load":
+            burner = subprocess.Popen(
+                [sys.executable, "-c", BURNER], start_new_session=True,
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            )  # fmt: skip
+        if config.startswith("floor"):
             cmd = [sys.executable, "-c", FLOOR, a]
         else:
             cmd = [sys.executable, "-m", "vr_pc", "--port", a, "--surface", "60",
@@ -152,7 +178,7 @@ def one_run(config: str, count: int, interval_s: float, fps: float, tmp: Path, i
         link.close()
         vr.send_signal(signal.SIGTERM)
         vr.wait(10)
-        if config == "floor":
+        if config.startswith("floor"):
             vr_stats = {"fps": 0.0, "reply_latency": {"median_s": None, "p99_s": None}}
         else:
             vr_stats = json.loads(stats_path.read_text())
@@ -167,6 +193,9 @@ def one_run(config: str, count: int, interval_s: float, fps: float, tmp: Path, i
             "timeouts": timeouts,
         }
     finally:
+        if burner is not None:
+            os.killpg(burner.pid, signal.SIGKILL)
+            burner.wait(5)
         if vr is not None and vr.poll() is None:
             os.killpg(vr.pid, signal.SIGKILL)
             vr.wait(5)
@@ -211,10 +240,40 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--fps", type=float, default=60.0, help="vr-pc frame rate (60)")
     p.add_argument(
         "--configs",
-        default="headless,headless-normal,none,floor",
+        default="headless,headless-normal,none,floor,floor-load",
         help=f"comma-separated, of: {', '.join(CONFIGS)}",
     )
+    p.add_argument(
+        "--peer-priority",
+        type=int,
+        default=0,
+        help="SCHED_FIFO priority of this script, the haptic_pc stand-in; 0 = normal "
+        "scheduling (default: measured here, FIFO for the peer and socat doubled the p99, "
+        "because the pty's kernel worker that moves the bytes is an ordinary task)",
+    )
+    p.add_argument(
+        "--socat-priority",
+        type=int,
+        default=0,
+        help="SCHED_FIFO priority of socat, the stand-in for a wire; 0 = normal (default)",
+    )
     args = p.parse_args(argv)
+    peer_sched = "normal"
+    if args.peer_priority:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(args.peer_priority))
+            peer_sched = f"SCHED_FIFO {args.peer_priority}"
+        except OSError as exc:
+            peer_sched = f"normal (SCHED_FIFO refused: {exc})"
+    SOCAT_PRIORITY[0] = args.socat_priority
+    if args.socat_priority and subprocess.call(
+        ["chrt", "-f", str(args.socat_priority), "true"], stderr=subprocess.DEVNULL
+    ):
+        SOCAT_PRIORITY[0] = 0
+    print(
+        f"  peer: {peer_sched}; socat: "
+        f"{'SCHED_FIFO ' + str(SOCAT_PRIORITY[0]) if SOCAT_PRIORITY[0] else 'normal'}"
+    )
     configs = [c for c in args.configs.split(",") if c]
     unknown = [c for c in configs if c not in CONFIGS]
     if unknown:
@@ -245,6 +304,8 @@ def main(argv: list[str] | None = None) -> int:
         "command": "python bench/vr_reply_latency.py " + " ".join(argv or sys.argv[1:]),
         "goals_ms": {"median": GOAL_MEDIAN_MS, "p99": GOAL_P99_MS},
         "goals_judged_on": head["config"],
+        "peer_scheduling": peer_sched,
+        "socat_priority": SOCAT_PRIORITY[0],
         "goals_met": ok,
     }
     OUT.mkdir(parents=True, exist_ok=True)
