@@ -403,23 +403,32 @@ def _run(args: argparse.Namespace, settings: Settings) -> int:
                 while not should_stop():
                     stop.wait(0.05)
             else:
-                slow = [responder.status(), -1.0]  # link readout, refreshed at 4 Hz
+                # What changes every exchange is sampled for the frame at lower
+                # rates: laying out text and rebuilding the trace are most of a
+                # frame's CPU, and that CPU is taken from the responder, socat and
+                # haptic_pc. The finger and the bars still move at the full rate.
+                slow = [responder.status(), -1.0]  # link readout, 4 Hz
+                numbers = [None, -1.0]  # contact readout text, 15 Hz
+                lines = [(), -1.0]  # trace, 30 Hz
 
                 def make_shapes(now: float):
-                    # the slow readouts change every exchange; re-laying out their
-                    # text every frame would cost the responder CPU time for nothing
                     if now - slow[1] >= 0.25:
                         slow[0], slow[1] = responder.status(responder.latency()), now
+                    if now - numbers[1] >= 1 / 15:
+                        numbers[0], numbers[1] = model.last, now
+                    if now - lines[1] >= 1 / 30:
+                        lines[0], lines[1] = trace.window(now), now
                     text = notice[0] if now < notice[1] else ""
                     frame = Frame(
                         model.surface,
                         model.params,
                         model.last,
                         slow[0],
-                        trace.window(now),
-                        now,
+                        lines[0],
+                        lines[1],
                         text,
                         trace.bucket_s,
+                        numbers[0],
                     )
                     return build_frame(frame, Layout(*args.size))
 

@@ -321,6 +321,10 @@ class Frame:
     notice: str = ""
     #: The trace's bucket length, s (to place buckets on the time axis).
     trace_bucket_s: float = 5.0 / 400
+    #: The state the text readout shows, if not ``state`` (a caller may refresh
+    #: the numbers less often than the drawing: laying out text is the
+    #: costliest part of a frame). None: ``state``.
+    readout_state: ContactState | None = None
 
 
 # -- building the frame -----------------------------------------------------------
@@ -425,7 +429,8 @@ def _readout(frame: Frame, layout: Layout, out: _Layers) -> None:
     out.add(LAYER_PANEL, Rect(x, y, w, h, PANEL))
     lx = x + 12
     cursor = [y + h - 8.0]  # top of the next line
-    s, p, st = frame.surface, frame.params, frame.state
+    s, p = frame.surface, frame.params
+    st = frame.readout_state if frame.readout_state is not None else frame.state
 
     def text(txt: str, color: Color = TEXT, size: float = 11, gap: float = 7) -> None:
         cursor[0] -= size * 1.35 + gap
