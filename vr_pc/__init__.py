@@ -6,7 +6,8 @@ and shows the virtual finger and surface.
 
 Modules: :mod:`~vr_pc.contact_model` (pure physics and coding),
 :mod:`~vr_pc.scene` (pure geometry and readouts), :mod:`~vr_pc.menu` (the
-terminal menu and scene files), :mod:`~vr_pc.responder` (the serial thread),
+terminal menu and scene files), :mod:`~vr_pc.live_controls` (keys that change
+the surface while running), :mod:`~vr_pc.responder` (the serial thread),
 :mod:`~vr_pc.view` (the only module that imports pyglet) and
 :mod:`~vr_pc.cli` (``vr-pc``). Importing this package never imports pyglet
 or opens a port.

@@ -148,3 +148,37 @@ def test_no_display_exits_5(socat_pair, spawn, vrkit):
     assert vr.wait(30) == 5
     assert "--headless" in vr.stderr() and "xvfb-run" in vr.stderr()
     assert vr.lines == []  # no READY without a display
+
+
+KEYS = r"""
+import json
+from pyglet.window import key
+from vr_pc.view import Window
+got = []
+win = Window(320, 240, headless=True, on_key=lambda name, shift: got.append([name, shift]))
+w = win.window
+w.dispatch_event("on_key_press", key.UP, 0)
+w.dispatch_event("on_key_press", key.DOWN, key.MOD_SHIFT)
+w.dispatch_event("on_key_press", key.K, key.MOD_SHIFT)
+w.dispatch_event("on_key_press", key.B, 0)
+w.dispatch_event("on_key_press", key.S, 0)
+w.dispatch_event("on_key_press", key.F1, 0)
+win.dispatch_events()  # a window queues events until its loop dispatches them
+before = win.closed
+w.dispatch_event("on_key_press", key.ESCAPE, 0)
+win.dispatch_events()
+print(json.dumps({"keys": got, "closed_before": before, "closed_after": win.closed}))
+win.close()
+"""
+
+
+def test_window_reports_keys_by_name_and_escape_quits(vrkit):
+    res = subprocess.run(
+        [sys.executable, "-c", "import pyglet; pyglet.options['headless'] = True\n" + KEYS],
+        capture_output=True, text=True, timeout=60,
+        env={**os.environ, "PYTHONPATH": str(vrkit.REPO)},
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout.strip().splitlines()[-1])
+    assert out["keys"] == [["up", False], ["down", True], ["k", True], ["b", False], ["s", False]]
+    assert out["closed_before"] is False and out["closed_after"] is True
