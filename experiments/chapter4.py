@@ -1,0 +1,495 @@
+"""Chapter 4 of the source, re-run with simulated subjects: a 2^3 factorial over K, B, S.
+
+The source's study (§4.2): 12 subjects, 8 surfaces (K, B, S at two levels,
+Table 4.1) under each controller, the surface placed at random 40-70 deg;
+the subject extends the finger fully, then flexes "until they felt contact"
+and reports where the surface began. Recorded: the error in perceived
+contact position, the oscillation amplitude (max - min of the prior 10
+finger positions when the edge is reported) and a forced choice "which felt
+more like a wall".
+
+**How a simulated subject perceives contact** (our model; the source gives
+no model of its subjects):
+
+* The subject flexes from 10 deg toward a target 25 deg past the surface
+  (they do not know where it is) along a minimum-jerk path with their own
+  peak speed (log-normal around 120 deg/s, clipped to 40-400 deg/s: a
+  deliberate edge-finding motion, well below a grasp; the source recorded
+  each subject's peak speed but does not print the values).
+* Contact is perceived as a *change* of force, as by adapting
+  mechanoreceptors: the subject compares the force the device applies to
+  the fingertip with a running baseline (a 50 ms exponential average of
+  that force) and perceives contact once ``force - baseline`` has stayed at
+  or above their detection threshold (0.2-0.6 N, uniform) for a dwell of
+  20 ms. So the steady drag of a coupled actuator is not mistaken for a
+  wall, and a slowly building force (a soft surface felt only through
+  penetration) is noticed late. The perceived contact position is the
+  finger's true angle at the moment the rise first crossed the threshold
+  in that dwell (proprioception is taken as exact: the error measures the
+  display, not the arm).
+* After a reaction time (120-250 ms) the subject stops pushing: the intent
+  is held at the perceived angle (strategy ``stop``) or 2 deg past it
+  (strategy ``press``); the subject rests there and reports the edge 1.2 s
+  later (long enough that the last 10 positions at 11 Hz no longer include
+  the approach). The oscillation is the max - min of the last 10 finger
+  angles sent to the VR side (whole degrees, one per exchange) at that
+  moment.
+* Hand stiffness and damping vary per subject: 300-800 N/m and 3-8 N s/m
+  (log-uniform). That is stiffer than the simulation's nominal relaxed hand
+  (100 N/m): a subject probing for an edge co-contracts, and fingertip
+  stiffness rises with the force applied (Hajian and Howe 1994, cited in the
+  source's chapter 2). With 100 N/m a 10 N (100 %) force would throw the
+  finger back some 70 deg, which no subject describes.
+
+**Wall-likeness proxy for the forced choice.** The same subject also
+touches a *real* wall (an immovable stop at the surface; chapter 2's "real
+finger on a real wall"). For each controller the felt force-time profile
+over the 400 ms after first contact is compared with that reference:
+``d = rms(F - F_real) / rms(F_real)``. The subject chooses the controller
+with the smaller ``d``, or "same" when the two differ by less than a 10 %
+Weber fraction of the larger.
+
+Everything here runs in lockstep (:func:`haptic_pc.lockstep.run_lockstep`):
+the real haptic core and controllers, vr_pc's contact model and the wire
+codec, the simulated world; no serial port, no sleeping. Each trial is a
+pure function of a JSON-able scene, so :mod:`experiments.sweep` runs them in
+parallel and caches them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .stats import effect_names, effects
+
+__all__ = [
+    "FACTOR_LEVELS",
+    "EdgeFindingOperator",
+    "SimSubject",
+    "make_subjects",
+    "run_trial",
+    "study_scenes",
+    "surface_levels",
+    "trial_point",
+]
+
+#: Table 4.1 (N/m, N s/m, Hz). B depends on S: (value at 11 Hz, value at 29 Hz).
+FACTOR_LEVELS = {
+    "K": (71.42, 7142.0),
+    "B": ((6.5, 2.46), (650.0, 246.0)),
+    "S": (11.0, 29.0),
+}
+TRIAL_VERSION = "chapter4-v1"
+
+
+def surface_levels(run: int) -> dict[str, float]:
+    """K, B, S of run ``run`` (0..7) in standard (Yates) order: K fastest, then B, then S."""
+    if not 0 <= run < 8:
+        raise ValueError(f"run must be 0..7, got {run}")
+    k_hi, b_hi, s_hi = run & 1, (run >> 1) & 1, (run >> 2) & 1
+    s = FACTOR_LEVELS["S"][s_hi]
+    b = FACTOR_LEVELS["B"][b_hi][s_hi]
+    return {"K": FACTOR_LEVELS["K"][k_hi], "B": b, "S": s}
+
+
+@dataclass(frozen=True)
+class SimSubject:
+    """One simulated subject (see the module docstring for the model)."""
+
+    index: int
+    peak_speed_deg_s: float
+    force_threshold_n: float
+    reaction_s: float
+    strategy: str
+    hand_stiffness_n_per_m: float
+    hand_damping_n_s_per_m: float
+    dwell_s: float = 0.020
+
+
+def make_subjects(n: int = 12, seed: int = 4) -> list[SimSubject]:
+    """``n`` subjects drawn from ``seed`` (deterministic)."""
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0xC4A94]))
+    out = []
+    for i in range(n):
+        speed = float(np.clip(120.0 * math.exp(rng.normal(0.0, 0.5)), 40.0, 400.0))
+        out.append(
+            SimSubject(
+                index=i,
+                peak_speed_deg_s=speed,
+                force_threshold_n=float(rng.uniform(0.2, 0.6)),
+                reaction_s=float(rng.uniform(0.12, 0.25)),
+                strategy="stop" if rng.uniform() < 0.5 else "press",
+                hand_stiffness_n_per_m=float(300.0 * (800.0 / 300.0) ** rng.uniform()),
+                hand_damping_n_s_per_m=float(3.0 * (8.0 / 3.0) ** rng.uniform()),
+            )
+        )
+    return out
+
+
+class EdgeFindingOperator:
+    """The subject's closed-loop intent: flex until contact is felt, then stop.
+
+    It reads the force the device applies to the fingertip from the world on
+    each operator tick (``world`` is set after the world is built).
+    """
+
+    start_deg = 10.0
+    overshoot_deg = 25.0
+    press_deg = 2.0
+    settle_s = 1.2
+    adapt_s = 0.050
+
+    def __init__(self, subject: SimSubject, surface_deg: float) -> None:
+        self.subject = subject
+        self.target_deg = min(surface_deg + self.overshoot_deg, 178.0)
+        self.t0_s = 0.2  # rest before moving
+        dist = self.target_deg - self.start_deg
+        self.move_s = 1.875 * dist / subject.peak_speed_deg_s
+        self.world = None
+        self.above_since_s: float | None = None
+        self.cross_deg: float | None = None
+        self.perceived_s: float | None = None
+        self.perceived_deg: float | None = None
+        self._hold_deg: float | None = None
+        self._baseline_n = 0.0
+        self._last_t_s: float | None = None
+
+    @property
+    def report_s(self) -> float | None:
+        if self.perceived_s is None:
+            return None
+        return self.perceived_s + self.subject.reaction_s + self.settle_s
+
+    def _path(self, t_s: float) -> tuple[float, float]:
+        tau = (t_s - self.t0_s) / self.move_s
+        if tau <= 0:
+            return self.start_deg, 0.0
+        if tau >= 1:
+            return self.target_deg, 0.0
+        d = self.target_deg - self.start_deg
+        pos = self.start_deg + d * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)
+        vel = d * (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / self.move_s
+        return pos, vel
+
+    def _perceive(self, t_s: float) -> None:
+        if self.perceived_s is not None or self.world is None:
+            return
+        force = self.world.contact_force_n() + (
+            self.world.wall.force_n if self.world.wall is not None else 0.0
+        )
+        dt = 0.0 if self._last_t_s is None else max(0.0, t_s - self._last_t_s)
+        self._last_t_s = t_s
+        rise = force - self._baseline_n
+        self._baseline_n += (force - self._baseline_n) * min(1.0, dt / self.adapt_s)
+        if rise >= self.subject.force_threshold_n:
+            if self.above_since_s is None:
+                self.above_since_s = t_s
+                self.cross_deg = self.world.finger_deg
+            elif t_s - self.above_since_s >= self.subject.dwell_s:
+                self.perceived_s = self.above_since_s
+                self.perceived_deg = self.cross_deg
+        else:
+            self.above_since_s = None
+            self.cross_deg = None
+
+    def intent_deg(self, t_s: float) -> tuple[float, float]:
+        self._perceive(t_s)
+        if self.perceived_s is not None and t_s >= self.perceived_s + self.subject.reaction_s:
+            if self._hold_deg is None:
+                extra = self.press_deg if self.subject.strategy == "press" else 0.0
+                self._hold_deg = float(self.perceived_deg) + extra
+            return self._hold_deg, 0.0
+        return self._path(t_s)
+
+    def intent_m(self, radius_m: float):
+        k = radius_m * math.pi / 180.0
+
+        def intent(t_s: float) -> tuple[float, float]:
+            a, r = self.intent_deg(t_s)
+            return a * k, r * k
+
+        return intent
+
+
+def _world_params(subject: SimSubject, drum: str, surface_deg: float):
+    from simulation.params import FingerParams, WorldParams
+
+    finger = dataclasses.replace(
+        FingerParams(),
+        hand_stiffness_n_per_m=subject.hand_stiffness_n_per_m,
+        hand_damping_n_s_per_m=subject.hand_damping_n_s_per_m,
+    )
+    return WorldParams(
+        finger=finger,
+        drum=drum,
+        fixed_drum_deg=surface_deg,
+        initial_deg=EdgeFindingOperator.start_deg,
+    )
+
+
+#: The drum's slew limit in the study (m/s at the fingertip, about 1100 deg/s):
+#: a geared DC motor of the era, and what keeps the servo from overshooting on
+#: the large start-up swing.
+DRUM_SLEW_M_PER_S = 1.5
+
+
+def _felt_profile(t_s: np.ndarray, force_n: np.ndarray, window_s: float = 0.4) -> np.ndarray:
+    """Force over ``window_s`` after the first touch, on a 1 ms grid from first contact."""
+    idx = np.flatnonzero(force_n > 0.05)
+    grid = np.arange(0.0, window_s, 1e-3)
+    if not idx.size:
+        return np.zeros_like(grid)
+    t0 = t_s[idx[0]]
+    return np.interp(t0 + grid, t_s, force_n, right=force_n[-1])
+
+
+def trial_seconds(subject: SimSubject, surface_deg: float) -> float:
+    """Long enough for the whole path, the reaction and the rest before the report."""
+    op = EdgeFindingOperator(subject, surface_deg)
+    return round(op.t0_s + op.move_s + subject.reaction_s + op.settle_s + 0.2, 3)
+
+
+def run_real_wall(subject: SimSubject, surface_deg: float, seconds: float | None = None) -> dict:
+    """The subject against an immovable stop at the surface (the reference)."""
+    from simulation.world import World
+
+    op = EdgeFindingOperator(subject, surface_deg)
+    params = _world_params(subject, "fixed", surface_deg)
+    world = World(params, op.intent_m(params.finger.radius_m))
+    op.world = world
+    seconds = trial_seconds(subject, surface_deg) if seconds is None else seconds
+    n = int(seconds * 1000)
+    t = np.arange(1, n + 1) * 1e-3
+    force = np.empty(n)
+    for i, ti in enumerate(t):
+        world.advance_to(float(ti))
+        force[i] = world.contact_force_n()
+    return {
+        "profile": _felt_profile(t, force).tolist(),
+        "perceived_deg": op.perceived_deg,
+        "finite": bool(np.all(np.isfinite(force))),
+    }
+
+
+def run_trial(
+    subject: SimSubject,
+    controller: str,
+    surface_deg: float,
+    stiffness_n_per_m: float,
+    damping_n_s_per_m: float,
+    exchange_hz: float,
+    *,
+    seconds: float | None = None,
+    rate_hz: float = 1000.0,
+) -> dict:
+    """One subject, one surface, one controller: the three responses and the felt force."""
+    from haptic_pc.controllers import make_controller
+    from haptic_pc.core import CoreConfig, HapticCore, exchange_every_for
+    from haptic_pc.lockstep import run_lockstep
+    from haptic_pc.simulated import _default_calibration
+    from simulation.device import SimulatedDevice
+    from simulation.world import World
+    from vr_pc.contact_model import ContactModel, ContactParams, Surface
+
+    op = EdgeFindingOperator(subject, surface_deg)
+    seconds = trial_seconds(subject, surface_deg) if seconds is None else seconds
+    params = _world_params(subject, "servo", surface_deg)
+    world = World(params, op.intent_m(params.finger.radius_m), slew_limit_m_per_s=DRUM_SLEW_M_PER_S)
+    op.world = world
+    device = SimulatedDevice(world)
+    ctl = make_controller(controller)
+    core = HapticCore(
+        _default_calibration(),
+        ctl,
+        config=CoreConfig(rate_hz=rate_hz, exchange_every=exchange_every_for(rate_hz, exchange_hz)),
+        servo_min_v=device.servo_min_v,
+        servo_max_v=device.servo_max_v,
+    )
+    model = ContactModel(
+        Surface(surface_deg, stiffness_n_per_m, damping_n_s_per_m),
+        ContactParams(coding=ctl.coding),
+    )
+
+    def probe(d: SimulatedDevice) -> dict[str, float]:
+        return {"true_deg": d.world.finger_deg, "force_n": d.world.finger_force_n()}
+
+    res = run_lockstep(core, device, model.respond, seconds=seconds, probe=probe)
+    t = res.t_s
+    true_deg = res.probes["true_deg"]
+    force = res.probes["force_n"]
+    perceived = op.perceived_deg is not None
+    if perceived:
+        reported = float(op.perceived_deg)
+        t_report = min(float(op.report_s), float(t[-1]))
+    else:  # never felt it: reports the deepest point reached
+        reported = float(np.max(true_deg))
+        t_report = float(t[-1])
+    upto = t <= t_report
+    sent = res.report_byte[upto]
+    sent = sent[(sent >= 0) & (sent <= 180)]
+    oscillation = float(np.ptp(sent[-10:])) if sent.size >= 2 else 0.0
+    return {
+        "perceived": perceived,
+        "reported_deg": reported,
+        "error_deg": abs(reported - surface_deg),
+        "signed_error_deg": reported - surface_deg,
+        "oscillation_deg": oscillation,
+        "peak_penetration_deg": float(max(0.0, np.max(true_deg) - surface_deg)),
+        "peak_force_n": float(np.max(force)),
+        "profile": _felt_profile(t, force).tolist(),
+        "finite": bool(np.all(np.isfinite(true_deg)) and np.all(np.isfinite(force))),
+    }
+
+
+# -- the study as sweep points ------------------------------------------------
+
+
+def study_scenes(
+    n_subjects: int = 12, seed: int = 4, controllers: Sequence[str] = ("decaff-a", "traditional")
+) -> list[dict]:
+    """Every trial of the study as a JSON-able scene (subject x surface x controller),
+    plus one real-wall reference per subject and surface."""
+    subjects = make_subjects(n_subjects, seed)
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x5A4F]))
+    scenes = []
+    for subj in subjects:
+        for run in range(8):
+            surface = float(np.round(rng.uniform(40.0, 70.0), 2))
+            lv = surface_levels(run)
+            base = {
+                "subject": dataclasses.asdict(subj),
+                "run": run,
+                "surface_deg": surface,
+                "K": lv["K"],
+                "B": lv["B"],
+                "S": lv["S"],
+            }
+            scenes.append({**base, "controller": "real-wall"})
+            for c in controllers:
+                scenes.append({**base, "controller": c})
+    return scenes
+
+
+def trial_point(scene: dict) -> dict:
+    """Sweep entry point: run one scene of :func:`study_scenes`."""
+    subj = SimSubject(**scene["subject"])
+    if scene["controller"] == "real-wall":
+        return run_real_wall(subj, scene["surface_deg"])
+    return run_trial(
+        subj, scene["controller"], scene["surface_deg"], scene["K"], scene["B"], scene["S"]
+    )
+
+
+def wall_likeness(profile: Sequence[float], reference: Sequence[float]) -> float:
+    """``rms(F - F_real) / rms(F_real)`` over the felt profiles (0 = identical)."""
+    p, r = np.asarray(profile), np.asarray(reference)
+    ref = float(np.sqrt(np.mean(r**2)))
+    return float(np.sqrt(np.mean((p - r) ** 2)) / ref) if ref > 0 else math.inf
+
+
+def forced_choice(d_decaff: float, d_trad: float, weber: float = 0.10) -> str:
+    """ "decaff", "traditional" or "same" (see the module docstring)."""
+    if abs(d_decaff - d_trad) < weber * max(d_decaff, d_trad):
+        return "same"
+    return "decaff" if d_decaff < d_trad else "traditional"
+
+
+@dataclass
+class StudyResult:
+    """Per-trial results and the per-surface means in Yates order."""
+
+    scenes: list[dict]
+    results: list[dict]
+    controllers: tuple[str, ...]
+
+    def trials(self, controller: str) -> list[tuple[dict, dict]]:
+        return [
+            (s, r)
+            for s, r in zip(self.scenes, self.results, strict=True)
+            if s["controller"] == controller and r is not None
+        ]
+
+    def surface_means(self, controller: str, response: str) -> np.ndarray:
+        """Mean over subjects of ``response`` per run, in Yates order (length 8)."""
+        sums = np.zeros(8)
+        counts = np.zeros(8)
+        for s, r in self.trials(controller):
+            sums[s["run"]] += r[response]
+            counts[s["run"]] += 1
+        return sums / np.maximum(counts, 1)
+
+    def overall_mean(self, controller: str, response: str) -> float:
+        vals = [r[response] for _, r in self.trials(controller)]
+        return float(np.mean(vals)) if vals else math.nan
+
+    def effects(self, controller: str, response: str) -> dict[str, float]:
+        return effects(self.surface_means(controller, response), ("K", "B", "S"))
+
+    def combined_effects(self, response: str, controllers=("decaff-a", "traditional")):
+        """The 2^4 design with the controller as the first factor C (C- = traditional)."""
+        lo, hi = controllers[1], controllers[0]
+        y = np.empty(16)
+        y[0::2] = self.surface_means(lo, response)
+        y[1::2] = self.surface_means(hi, response)
+        return effects(y, ("C", "K", "B", "S"))
+
+    def choices(self, decaff: str = "decaff-a") -> list[dict]:
+        """Forced choice per subject and surface."""
+        ref = {}
+        by = {}
+        for s, r in zip(self.scenes, self.results, strict=True):
+            if r is None:
+                continue
+            key = (s["subject"]["index"], s["run"])
+            if s["controller"] == "real-wall":
+                ref[key] = r["profile"]
+            else:
+                by.setdefault(key, {})[s["controller"]] = (s, r)
+        out = []
+        for key, d in by.items():
+            if key not in ref or decaff not in d or "traditional" not in d:
+                continue
+            s = d[decaff][0]
+            dd = wall_likeness(d[decaff][1]["profile"], ref[key])
+            dt = wall_likeness(d["traditional"][1]["profile"], ref[key])
+            out.append(
+                {
+                    "subject": key[0],
+                    "run": key[1],
+                    "K": s["K"],
+                    "B": s["B"],
+                    "S": s["S"],
+                    "d_decaff": dd,
+                    "d_traditional": dt,
+                    "choice": forced_choice(dd, dt),
+                }
+            )
+        return out
+
+    def choice_shares(self, decaff: str = "decaff-a") -> dict[str, dict[str, float]]:
+        """Share of each answer by factor level (as the source's figure 4.1)."""
+        ch = self.choices(decaff)
+        groups = {
+            "high K": [c for c in ch if c["K"] > 1000],
+            "low K": [c for c in ch if c["K"] < 1000],
+            "high B": [c for c in ch if c["B"] > 100],
+            "low B": [c for c in ch if c["B"] < 100],
+            "high S": [c for c in ch if c["S"] > 20],
+            "low S": [c for c in ch if c["S"] < 20],
+            "all": ch,
+        }
+        out = {}
+        for name, cs in groups.items():
+            n = max(len(cs), 1)
+            out[name] = {
+                a: sum(c["choice"] == a for c in cs) / n for a in ("decaff", "same", "traditional")
+            } | {"n": len(cs)}
+        return out
+
+
+__all__ += ["StudyResult", "effect_names", "forced_choice", "wall_likeness"]
