@@ -412,7 +412,14 @@ def _run(args: argparse.Namespace, settings: Settings) -> int:
                 lines = [(), -1.0]  # trace, 30 Hz
 
                 def make_shapes(now: float):
-                    if now - slow[1] >= 0.25:
+                    st = slow[0]
+                    changed = (
+                        st.handshaken != (endpoint.stats.hellos_received > 0)
+                        or st.lost != responder.lost
+                        or st.peer_stopped != responder.peer_stopped
+                        or (st.betas == 0) != (responder.betas == 0)
+                    )
+                    if changed or now - slow[1] >= 0.25:
                         slow[0], slow[1] = responder.status(responder.latency()), now
                     if now - numbers[1] >= 1 / 15:
                         numbers[0], numbers[1] = model.last, now

@@ -393,7 +393,10 @@ def _link_line(link: LinkStatus) -> tuple[str, Color]:
     if link.lost:
         return f"link LOST: {link.lost}", BAD
     if not link.handshaken:
-        return f"waiting for haptic_pc on {link.port or '?'} (HELLO)", WARN
+        port = link.port or "?"
+        if len(port) > 26:  # keep it inside the panel
+            port = "…" + port[-25:]
+        return f"waiting for haptic_pc on {port} (HELLO)", WARN
     if link.peer_stopped:
         return "haptic_pc stopped (STOP received)", WARN
     since = link.seconds_since_byte
@@ -465,7 +468,7 @@ def _readout(frame: Frame, layout: Layout, out: _Layers) -> None:
     text(f"K {s.stiffness_n_per_m:.6g} N/m   B {s.damping_n_s_per_m:.6g} N·s/m")
     text(f"F_max {p.f_max_n:g} N   r {p.fingertip_length_m * 1e3:g} mm", DIM, 10, 5)
     mode = frame.link.haptic_mode
-    text(f"haptic_pc mode: {mode if mode else 'unknown'}", BAD if mode == "safe" else TEXT, 11, 10)
+    text(f"haptic-pc mode: {mode if mode else 'unknown'}", BAD if mode == "safe" else TEXT, 11, 10)
     msg, color = _link_line(frame.link)
     text(msg, color, 10)
     text(f"exchange {frame.link.exchange_hz:.0f} Hz   betas {frame.link.betas}", TEXT, 10, 5)

@@ -125,7 +125,7 @@ def test_build_frame_fingertip_and_readout_for_known_beta():
     assert "beta 40 deg" in texts
     assert "alpha 20 deg  (sent 20)" in texts
     assert any("K 7142 N/m" in t and "B 650" in t for t in texts)
-    assert "haptic_pc mode: unknown" in texts
+    assert "haptic-pc mode: unknown" in texts
 
 
 def test_build_frame_in_contact():
@@ -161,6 +161,8 @@ def test_build_frame_decaff_b_and_no_beta_yet():
         (sc.LinkStatus(handshaken=True, peer_stopped=True), "haptic_pc stopped (STOP received)",
          sc.WARN),
         (sc.LinkStatus(lost="gone"), "link LOST: gone", sc.BAD),
+        (sc.LinkStatus(port="/tmp/pytest-of-root/pytest-7/test_x0/ttyA"),
+         "waiting for haptic_pc on …oot/pytest-7/test_x0/ttyA (HELLO)", sc.WARN),
     ],
 )  # fmt: skip
 def test_link_health_line(link, expected, color):
@@ -175,7 +177,7 @@ def test_readout_shows_mode_rate_and_latency():
         latency_median_s=45e-6, latency_p99_s=1.5e-3, haptic_mode="hold",
     )  # fmt: skip
     texts = _texts(sc.build_frame(_frame(40, link=link)))
-    assert "haptic_pc mode: hold" in texts
+    assert "haptic-pc mode: hold" in texts
     assert "exchange 29 Hz   betas 100" in texts
     assert "reply latency median 45 µs  p99 1.50 ms" in texts
     assert StatusCode.MODE_HOLD  # the mode names come from the protocol's codes
