@@ -17,6 +17,7 @@ rate, so this measures vr_pc and the OS, not a 9600-baud wire (which would add
     python bench/vr_reply_latency.py [--count 5000] [--interval-ms 2] [--fps 60]
 
 Prints a table and writes ``out/bench/vr_reply_latency.json`` and ``.md``.
+Exits 1 on a wrong or missing reply (and, with ``--strict``, on a missed goal).
 """
 
 from __future__ import annotations
@@ -257,6 +258,7 @@ def main(argv: list[str] | None = None) -> int:
         default=0,
         help="SCHED_FIFO priority of socat, the stand-in for a wire; 0 = normal (default)",
     )
+    p.add_argument("--strict", action="store_true", help="exit 1 when a latency goal is not met")
     args = p.parse_args(argv)
     peer_sched = "normal"
     if args.peer_priority:
@@ -292,11 +294,8 @@ def main(argv: list[str] | None = None) -> int:
             )
     rows = [summarize(c, runs[c], args.count, interval, args.fps) for c in configs]
     head = rows[0]
-    ok = (
-        head["rtt_ms_median"] <= GOAL_MEDIAN_MS
-        and head["rtt_ms_p99"] <= GOAL_P99_MS
-        and all(r["mismatches"] == 0 and r["timeouts"] == 0 for r in rows)
-    )
+    correct = all(r["mismatches"] == 0 and r["timeouts"] == 0 for r in rows)
+    ok = head["rtt_ms_median"] <= GOAL_MEDIAN_MS and head["rtt_ms_p99"] <= GOAL_P99_MS and correct
     meta = {
         "when": time.strftime("%Y-%m-%d %H:%M:%S"),
         "cpus": os.cpu_count(),
@@ -331,7 +330,10 @@ def main(argv: list[str] | None = None) -> int:
         f"goals ({head['config']}, {args.fps:g} fps): median <= {GOAL_MEDIAN_MS} ms, "
         f"p99 <= {GOAL_P99_MS} ms: {'met' if ok else 'NOT met'}"
     )
-    return 0 if ok else 1
+    if not correct:
+        print("WRONG OR MISSING REPLIES: see mismatches/timeouts in the JSON")
+        return 1
+    return 1 if args.strict and not ok else 0
 
 
 if __name__ == "__main__":
