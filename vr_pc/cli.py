@@ -339,7 +339,10 @@ def _run(args: argparse.Namespace, settings: Settings) -> int:
     notice: list = ["", 0.0]  # text, until (perf_counter)
     schedule = None
     run_info = {"frames": 0, "seconds": 0.0, "window": "none"}
+    signals = contextlib.ExitStack()
     try:
+        # from the start, so a SIGTERM right after READY is a clean stop too
+        signals.enter_context(_stop_on_signals(stop))
         if not args.no_window:
             path = args.screenshot or "vr_pc-screenshot.png"
             schedule = ScreenshotSchedule(
@@ -398,57 +401,56 @@ def _run(args: argparse.Namespace, settings: Settings) -> int:
                 return True
             return False
 
-        with _stop_on_signals(stop):
-            if window is None:
-                while not should_stop():
-                    stop.wait(0.05)
-            else:
-                # What changes every exchange is sampled for the frame at lower
-                # rates: laying out text and rebuilding the trace are most of a
-                # frame's CPU, and that CPU is taken from the responder, socat and
-                # haptic_pc. The finger and the bars still move at the full rate.
-                slow = [responder.status(), -1.0]  # link readout, 4 Hz
-                numbers = [None, -1.0]  # contact readout text, 15 Hz
-                lines = [(), -1.0]  # trace, 30 Hz
+        if window is None:
+            while not should_stop():
+                stop.wait(0.05)
+        else:
+            # What changes every exchange is sampled for the frame at lower
+            # rates: laying out text and rebuilding the trace are most of a
+            # frame's CPU, and that CPU is taken from the responder, socat and
+            # haptic_pc. The finger and the bars still move at the full rate.
+            slow = [responder.status(), -1.0]  # link readout, 4 Hz
+            numbers = [None, -1.0]  # contact readout text, 15 Hz
+            lines = [(), -1.0]  # trace, 30 Hz
 
-                def make_shapes(now: float):
-                    st = slow[0]
-                    changed = (
-                        st.handshaken != (endpoint.stats.hellos_received > 0)
-                        or st.lost != responder.lost
-                        or st.peer_stopped != responder.peer_stopped
-                        or (st.betas == 0) != (responder.betas == 0)
-                    )
-                    if changed or now - slow[1] >= 0.25:
-                        slow[0], slow[1] = responder.status(responder.latency()), now
-                    if now - numbers[1] >= 1 / 15:
-                        numbers[0], numbers[1] = model.last, now
-                    if now - lines[1] >= 1 / 30:
-                        lines[0], lines[1] = trace.window(now), now
-                    text = notice[0] if now < notice[1] else ""
-                    frame = Frame(
-                        model.surface,
-                        model.params,
-                        model.last,
-                        slow[0],
-                        lines[0],
-                        lines[1],
-                        text,
-                        trace.bucket_s,
-                        numbers[0],
-                    )
-                    return build_frame(frame, Layout(*args.size))
-
-                run_info["frames"] = frame_loop(
-                    window,
-                    make_shapes,
-                    fps=args.fps,
-                    should_stop=should_stop,
-                    screenshot=schedule,
-                    have_beta=lambda: model.last is not None,
-                    on_saved=lambda p: log.info("screenshot saved to %s", p),
-                    clock=time.perf_counter,
+            def make_shapes(now: float):
+                st = slow[0]
+                changed = (
+                    st.handshaken != (endpoint.stats.hellos_received > 0)
+                    or st.lost != responder.lost
+                    or st.peer_stopped != responder.peer_stopped
+                    or (st.betas == 0) != (responder.betas == 0)
                 )
+                if changed or now - slow[1] >= 0.25:
+                    slow[0], slow[1] = responder.status(responder.latency()), now
+                if now - numbers[1] >= 1 / 15:
+                    numbers[0], numbers[1] = model.last, now
+                if now - lines[1] >= 1 / 30:
+                    lines[0], lines[1] = trace.window(now), now
+                text = notice[0] if now < notice[1] else ""
+                frame = Frame(
+                    model.surface,
+                    model.params,
+                    model.last,
+                    slow[0],
+                    lines[0],
+                    lines[1],
+                    text,
+                    trace.bucket_s,
+                    numbers[0],
+                )
+                return build_frame(frame, Layout(*args.size))
+
+            run_info["frames"] = frame_loop(
+                window,
+                make_shapes,
+                fps=args.fps,
+                should_stop=should_stop,
+                screenshot=schedule,
+                have_beta=lambda: model.last is not None,
+                on_saved=lambda p: log.info("screenshot saved to %s", p),
+                clock=time.perf_counter,
+            )
         run_info["seconds"] = time.monotonic() - started
         if handshake_failed[0]:
             print(
@@ -464,6 +466,7 @@ def _run(args: argparse.Namespace, settings: Settings) -> int:
             return EXIT_ERROR
         return EXIT_OK
     finally:
+        signals.close()
         if responder is not None:
             responder.stop()
             lat = responder.latency()
