@@ -27,15 +27,20 @@ the cost of each effect alone, and the vectorised batch throughput.
 
 from __future__ import annotations
 
-import json
-import math
 import os
-import sys
-import time
-from collections.abc import Callable
-from pathlib import Path
 
-import numpy as np
+# Tiny matrices: OpenBLAS threads only contend for the two cores (a 9x9 expm
+# took 7 ms instead of 0.1 ms while another process was busy). Set before numpy.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import json  # noqa: E402
+import math  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from collections.abc import Callable  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 if str(REPO) not in sys.path:

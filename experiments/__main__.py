@@ -8,8 +8,14 @@ except for building ``--help``).
 
 from __future__ import annotations
 
-import argparse
-import importlib
+import os
+
+# The simulator works on tiny matrices; OpenBLAS threads only contend for the
+# cores (10-70x slower matrix exponentials on a busy 2-core machine).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import importlib  # noqa: E402
 
 #: subcommand -> (module, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {

@@ -81,7 +81,9 @@ class SimulatedDevice(Device):
         self._kill = kill
         self.servo_min_v = min(drum_pot.volts(0.0), drum_pot.volts(180.0))
         self.servo_max_v = max(drum_pot.volts(0.0), drum_pot.volts(180.0))
-        self._deg_per_m = 180.0 / (math.pi * world.radius_m)
+        deg_per_m = 180.0 / (math.pi * world.radius_m)
+        self._finger_poly = finger_pot.polynomial(deg_per_m)
+        self._drum_poly = drum_pot.polynomial(deg_per_m)
         self.last_command: ActuatorCommand | None = None
         self.closed = False
 
@@ -92,8 +94,15 @@ class SimulatedDevice(Device):
             world.advance_to(t_s)
         t = world.t_s
         s = world.s
-        vf = self.finger_pot.volts(s[2] * self._deg_per_m)
-        vd = self.drum_pot.volts(s[4] * self._deg_per_m)
+        # the pot transfer functions as polynomials in fingertip metres
+        a0, a1, a2, amax = self._finger_poly
+        x = s[2]
+        vf = a0 + x * (a1 + x * a2)
+        vf = 0.0 if vf < 0.0 else (amax if vf > amax else vf)
+        a0, a1, a2, amax = self._drum_poly
+        x = s[4]
+        vd = a0 + x * (a1 + x * a2)
+        vd = 0.0 if vd < 0.0 else (amax if vd > amax else vd)
         for hook in self._hooks:
             vf = hook(vf, 0, t)
             vd = hook(vd, 1, t)

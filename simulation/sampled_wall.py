@@ -73,6 +73,7 @@ class SampledWall:
         within ``eps_s`` after it). Returns True when the acting force changed.
         """
         changed = False
+        pending = self._pending
         if t_s >= self.next_sample_s - eps_s:
             x = thimble_x_m
             for hook in self._hooks:
@@ -88,8 +89,8 @@ class SampledWall:
                 self.force_n = f
             else:
                 self._pending.append((t_s + self.delay_s, f))
-        while self._pending and self._pending[0][0] <= t_s + eps_s:
-            _, f = self._pending.popleft()
+        while pending and pending[0][0] <= t_s + eps_s:
+            _, f = pending.popleft()
             changed = changed or f != self.force_n
             self.force_n = f
         return changed

@@ -33,6 +33,13 @@ class PotTransfer:
         v = self.v_at_0 + span * a + self.bow * span * a * (1.0 - a)
         return min(max(v, 0.0), self.v_supply)
 
+    def polynomial(self, deg_per_unit: float) -> tuple[float, float, float, float]:
+        """``(c0, c1, c2, v_supply)``: ``volts = c0 + c1 y + c2 y^2`` (then clipped)
+        for ``y`` in units with ``angle_deg = deg_per_unit * y``."""
+        span = self.v_at_180 - self.v_at_0
+        k = deg_per_unit / 180.0
+        return (self.v_at_0, span * (1.0 + self.bow) * k, -self.bow * span * k * k, self.v_supply)
+
     def angle_deg(self, v: float) -> float:
         """Inverse of :meth:`volts` (no clipping of the result)."""
         span = self.v_at_180 - self.v_at_0

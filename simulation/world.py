@@ -459,21 +459,52 @@ class World:
         """Advance the world exactly to ``t_end_s`` (s)."""
         max_step = self.params.max_step_s
         slack = 1e-6 * max_step
-        while self.t_s < t_end_s:
-            if self.t_s + TIME_EPS_S >= self._next_due_s:
+        eps = TIME_EPS_S
+        track = self.track_energy or self.track_peak
+        t = self.t_s
+        while t < t_end_s:
+            if t + eps >= self._next_due_s:
                 self._apply_due()
             t_next = self._next_due_s
             if t_end_s < t_next:
                 t_next = t_end_s
             # cut by max_step only if clearly earlier (no slivers from rounding
             # when the grids coincide)
-            t_cap = self.t_s + max_step
+            t_cap = t + max_step
             if t_cap < t_next - slack:
                 t_next = t_cap
-            if t_next <= self.t_s:
+            if t_next <= t:
                 t_next = t_end_s
-            self._segment(t_next)
-            self.t_s = t_next
+            if self._fns:
+                self._segment(t_next)
+            else:  # the hot path: one exact step, nothing to locate
+                mode = self._mode
+                s0 = self.s
+                u = self._u
+                h = t_next - t
+                s1 = mode.step(s0, u, h)
+                self.s = s1
+                self.n_segments += 1
+                if track:
+                    bal = mode._raw_balance.get(h) if self.track_energy else None
+                    if bal is not None and (not self.track_peak or mode.omega_max_rad_s * h <= 1.0):
+                        # inlined common case of _account: compiled balance, simple peak
+                        imbalance, w, d = bal(s0, s1, u)
+                        self.energy_injected_j += imbalance
+                        self.work_external_j += w
+                        self.dissipated_j += d
+                        if imbalance > self.energy_worst_piece_j:
+                            self.energy_worst_piece_j = imbalance
+                        if self.track_peak:
+                            if s1[XT] > self.peak_thimble_m:
+                                self.peak_thimble_m = s1[XT]
+                                self.peak_time_s = t_next
+                            if s0[VT] > 0.0 and s1[VT] < 0.0:
+                                self._peak_inside(mode, s0, u, h, s1, t)
+                    else:
+                        self._account(mode, s0, u, h, s1, t)
+            t = t_next
+            self.t_s = t
 
     def _account(
         self, mode: LinearMode, s0: tuple, u: tuple, h: float, s1: tuple, t0: float
@@ -496,10 +527,15 @@ class World:
             if (s0[VT] > 0.0 and s1[VT] < 0.0) or (
                 mode.omega_max_rad_s * h > 1.0 and (s0[VT] > 0.0 or s1[VT] < 0.0)
             ):
-                found = piece_maximum(mode, s0, u, h, s1, XT, VT, self.peak_thimble_m)
-                if found is not None:
-                    self.peak_thimble_m = found[0]
-                    self.peak_time_s = t0 + found[1]
+                self._peak_inside(mode, s0, u, h, s1, t0)
+
+    def _peak_inside(
+        self, mode: LinearMode, s0: tuple, u: tuple, h: float, s1: tuple, t0: float
+    ) -> None:
+        found = piece_maximum(mode, s0, u, h, s1, XT, VT, self.peak_thimble_m)
+        if found is not None:
+            self.peak_thimble_m = found[0]
+            self.peak_time_s = t0 + found[1]
 
     def _account_energy(self, mode: LinearMode, s0: tuple, u: tuple, h: float, s1: tuple) -> None:
         # Balance in coordinates shifted to the piece's start positions:
