@@ -319,3 +319,16 @@ def test_decaff_stop_versus_traditional_wall(scenes_dir: Path) -> None:
 def test_shipped_scene_tables_are_plain_toml(scenes_dir: Path) -> None:
     for f in scenes_dir.glob("*.toml"):
         tomllib.loads(f.read_text())
+
+
+@pytest.mark.parametrize(
+    "scene_file",
+    sorted(p.name for p in (Path(__file__).resolve().parents[2] / "scenes").glob("*.toml")),
+)
+def test_every_shipped_scene_runs_finite_and_passive(scene_file: str, scenes_dir: Path) -> None:
+    from experiments.run_scene import run_scene
+
+    report = run_scene(load_scene(scenes_dir / scene_file, ["scene.duration_s=0.4"]))
+    assert report["finite"]
+    assert abs(report["energy_injected_j"]) < 1e-9
+    assert report["sim_seconds"] == pytest.approx(0.4, abs=0.1)

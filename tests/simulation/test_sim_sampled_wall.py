@@ -161,9 +161,9 @@ def test_growth_factor_13_at_b650() -> None:
     assert simulated_growth(7142.0, 650.0, 1000.0, 0.0) == pytest.approx(rho, rel=0.01)
 
 
-@settings(max_examples=12, deadline=None)
+@settings(max_examples=24, deadline=None)
 @given(
-    k=st.sampled_from([7142.0, 20000.0, 1e5]),
+    k=st.sampled_from([71.42, 7142.0, 20000.0, 1e5, 1e6]),
     bw=st.sampled_from([0.0, 100.0, 650.0, 1e4]),
     rate=st.sampled_from([11.0, 29.0, 1000.0]),
     delay_samples=st.sampled_from([0.0, 0.37, 1.0, 1.5]),

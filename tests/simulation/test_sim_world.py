@@ -62,7 +62,7 @@ def energy_tol(world: World) -> float:
 # --------------------------------------------------------------------- linear
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(
     k=st.floats(0.0, 1e6),
     b=st.floats(0.0, 1e4),
@@ -117,7 +117,7 @@ def test_linear_mode_energy_and_dissipation_balance() -> None:
 # ---------------------------------------------------------------- hard cases
 
 
-@settings(max_examples=20, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(
     k=st.one_of(st.just(0.0), st.floats(1.0, 1e6)),
     b=st.one_of(st.just(0.0), st.floats(1e-3, 1e4)),
