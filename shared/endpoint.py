@@ -95,6 +95,7 @@ class Endpoint:
                     self.stats.hellos_received += 1
                     if self.auto_ack:
                         self.link.send(int(StatusCode.HELLO_ACK))
+                        self.handshaken = True  # as the responder: the peer's hello answered
                 elif msg.code is StatusCode.HELLO_ACK:
                     self.stats.acks_received += 1
                     self.handshaken = True

@@ -227,7 +227,7 @@ def _is_url(port: str) -> bool:
 
 def _explain_open_failure(port: str, exc: BaseException) -> str:
     text = str(exc)
-    if "No such file" in text or "could not open port" in text and "2]" in text:
+    if "No such file" in text or ("could not open port" in text and "2]" in text):
         hint = (
             "the port does not exist. For a virtual pair start "
             "`tools/socat_pair.sh A B` and pass one of the printed paths; for a "
