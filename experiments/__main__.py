@@ -20,6 +20,7 @@ import importlib  # noqa: E402
 #: subcommand -> (module, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "run": ("experiments.run_scene", "run a scene file offline and report JSON"),
+    "report": ("experiments.report", "re-run the source's experiments into report/"),
 }
 
 

@@ -1,0 +1,124 @@
+"""Report section: the source's figures 2.4-2.11 (see :mod:`experiments.chapter2`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .chapter2 import FIGURES, Chapter2Params, compute_figure, summarize
+
+#: What the source's text says each figure shows (chapter 2.6), to set beside ours.
+SOURCE_TEXT = {
+    "2.4": "the force starting at zero climbs quickly and settles to a steady state value; "
+    "when the finger is moved away the force briefly drops below zero and returns to zero",
+    "2.5": "the steady state force is higher for the simulation due to the wall penetration; "
+    "the force remains greater than zero as the finger is moved away",
+    "2.6": "a delay in the simulation force and more variations in magnitude (oscillation) "
+    "before reaching steady state (40 ms total delay, a 25 Hz system)",
+    "2.7": "the delay results in a force applied after contact has been lost; the steady "
+    "state force is correct; oscillations increase during all transients",
+    "2.8": "an error of excess magnitude, and in duration extending beyond contact; a larger "
+    "force at all times",
+    "2.9": "the model is truly unstable, with increasing magnitude of both force and position "
+    "deviations",
+    "2.10": "the low spring constant decreases the magnitude of the steady state force",
+    "2.11": "with low damping the force rises more slowly and retains a high value longer "
+    "after contact is lost",
+}
+
+
+def _plot(curve, path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    t_ms = curve.t_s * 1e3
+    fig, (ax_x, ax_f) = plt.subplots(2, 1, figsize=(6.4, 4.6), sharex=True)
+    ax_x.plot(t_ms, curve.real_x_m * 1e3, "k-", label="real wall x_f")
+    if curve.figure != "2.4":
+        ax_x.plot(t_ms, curve.sim_x_m * 1e3, "r--", label="simulation x_{s+f}")
+    ax_x.set_ylabel("position (mm)")
+    ax_x.legend(fontsize=8, loc="upper right")
+    ax_f.plot(t_ms, curve.real_force_n, "k-", label="real wall")
+    if curve.figure != "2.4":
+        ax_f.plot(t_ms, curve.sim_force_n, "r--", label="simulated wall")
+    ax_f.set_ylabel("force (N)")
+    ax_f.set_xlabel("time (ms)")
+    lo, hi = curve.real_force_n.min(), curve.real_force_n.max()
+    if curve.figure == "2.9":  # unstable: clip the view to a few times the real range
+        ax_f.set_ylim(lo - 3 * (hi - lo), hi + 3 * (hi - lo))
+    ax_f.legend(fontsize=8, loc="upper right")
+    fig.suptitle(f"Fig. {curve.figure}: {curve.title}", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def build(out_dir: Path, *, quick: bool = False, sweep_options=None) -> dict:
+    params = Chapter2Params()
+    rows = []
+    figures = []
+    data = {}
+    md = [
+        "Computed as the source does (§2.6): an assumed fingertip trajectory for contact "
+        "with a real wall, differentiated twice, through F = m x'' + b x' + k x "
+        f"(m_f = {params.finger_mass_kg} kg, k_f = {params.finger_stiffness_n_per_m:g} N/m, "
+        f"b_f = {params.finger_damping_n_s_per_m:g} N s/m — the source prints 6000, its own "
+        "example b_s = 1.2 -> b_eq = 1.0 needs 6). Traditional walls add a 2 mm penetration "
+        "x_s, a 40 ms delay, or the operator's reaction to the previous force "
+        f"({params.reaction_m_per_n:g} m/N every {params.reaction_period_s * 1e3:g} ms). "
+        "The trajectory is ours (the source calls its choice arbitrary and gives only its "
+        "constraints); see `experiments/chapter2.py`.",
+        "",
+        "| figure | what | peak force (N) real / sim | steady force (N) real / sim | "
+        "force after release (N) | the source says | ours shows it |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for fig in FIGURES:
+        curve = compute_figure(fig, params)
+        s = summarize(curve)
+        name = f"fig_{fig.replace('.', '_')}.png"
+        _plot(curve, out_dir / name)
+        figures.append(name)
+        data[fig] = s
+        check = _check(fig, s, data)
+        rows.append(
+            f"| {fig} | {FIGURES[fig]} | {s['real_peak_force_n']:.2f} / {s['sim_peak_force_n']:.3g}"
+            f" | {s['real_steady_force_n']:.2f} / {s['sim_steady_force_n']:.3g} | "
+            f"{s['sim_force_after_release_n']:+.2f} | {SOURCE_TEXT[fig]} | {check} |"
+        )
+    md += rows
+    md += [""] + [f"![Fig. {f}]({n})" for f, n in zip(FIGURES, figures, strict=True)]
+    return {
+        "title": "Chapter 2: contact force-time curves (figs. 2.4-2.11)",
+        "markdown": "\n".join(md),
+        "figures": figures,
+        "data": data,
+        "headline": ["chapter 2: 8 figures regenerated (kinematic method of §2.6)"],
+    }
+
+
+def _check(fig: str, s: dict, done: dict) -> str:
+    """A plain yes/no against the source's description, from the numbers."""
+    ok: bool
+    if fig == "2.4":
+        ok = s["sim_min_force_n"] < 0 < s["real_steady_force_n"] < s["real_peak_force_n"]
+    elif fig in ("2.5", "2.8"):
+        ok = (
+            s["sim_steady_force_n"] > s["real_steady_force_n"]
+            and s["sim_force_after_release_n"] > 0
+        )
+    elif fig == "2.6":
+        ok = s["sim_force_after_release_n"] > 0 and s["sim_half_rise_ms"] > 50
+    elif fig == "2.7":
+        ok = (
+            abs(s["sim_steady_force_n"] - s["real_steady_force_n"]) < 0.01
+            and s["sim_force_after_release_n"] > 0
+        )
+    elif fig == "2.9":
+        ok = s["sim_peak_force_n"] > 1.5 * s["real_peak_force_n"]
+    elif fig == "2.10":
+        ok = s["sim_steady_force_n"] < done["2.8"]["sim_steady_force_n"]
+    else:
+        ok = (
+            s["sim_peak_force_n"] < done["2.8"]["sim_peak_force_n"]
+            and s["sim_force_after_release_n"] > done["2.8"]["sim_force_after_release_n"]
+        )
+    return "yes" if ok else "**no**"
