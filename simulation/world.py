@@ -232,7 +232,8 @@ class World:
         self.command_delay_s = command_delay_s
         self.slew_limit_m_per_s = slew_limit_m_per_s
         self.actuator_lag_s = actuator_lag_s
-        self._drum_force_hooks = tuple(drum_force_hooks)
+        # a force on an absent or fixed drum does nothing (its rows are inert)
+        self._drum_force_hooks = tuple(drum_force_hooks) if params.drum == "servo" else ()
         self._f_drum_extra = 0.0
         self.wall = (
             SampledWall(params.wall, self.radius_m, wall_measure_hooks, wall_extra_delay_s)
