@@ -331,6 +331,8 @@ class RealTimeLoop:
             self.device.write(safe_command(v))
         except Exception as exc:  # noqa: BLE001 - best effort on the way down
             self._say(f"could not write the safe command: {exc}")
+        else:
+            self._say("safe state: motor off (drive off written to the device)")
 
     def run(self) -> LoopOutcome:
         """Run until ``seconds``, a stop request, the peer's STOP, or a failure."""
