@@ -21,9 +21,11 @@ no model of its subjects):
   the fingertip with a running baseline (a 50 ms exponential average of
   that force) and perceives contact once ``force - baseline`` has stayed at
   or above their detection threshold (0.2-0.6 N, uniform) for a dwell of
-  20 ms. So the steady drag of a coupled actuator is not mistaken for a
-  wall, and a slowly building force (a soft surface felt only through
-  penetration) is noticed late. The perceived contact position is the
+  20 ms — or once the force itself has stayed above four times that
+  threshold for the dwell, however slowly it built. So the steady drag of a
+  coupled actuator is not mistaken for a wall, and a slowly building force
+  (a soft surface felt only through penetration) is noticed late, but is
+  noticed. The perceived contact position is the
   finger's true angle at the moment the rise first crossed the threshold
   in that dwell (proprioception is taken as exact: the error measures the
   display, not the arm).
@@ -84,7 +86,7 @@ FACTOR_LEVELS = {
     "B": ((6.5, 2.46), (650.0, 246.0)),
     "S": (11.0, 29.0),
 }
-TRIAL_VERSION = "chapter4-v1"
+TRIAL_VERSION = "chapter4-v2"
 
 
 def surface_levels(run: int) -> dict[str, float]:
@@ -186,7 +188,8 @@ class EdgeFindingOperator:
         self._last_t_s = t_s
         rise = force - self._baseline_n
         self._baseline_n += (force - self._baseline_n) * min(1.0, dt / self.adapt_s)
-        if rise >= self.subject.force_threshold_n:
+        absolute = 4.0 * self.subject.force_threshold_n
+        if rise >= self.subject.force_threshold_n or force >= absolute:
             if self.above_since_s is None:
                 self.above_since_s = t_s
                 self.cross_deg = self.world.finger_deg
@@ -422,6 +425,25 @@ class StudyResult:
             sums[s["run"]] += r[response]
             counts[s["run"]] += 1
         return sums / np.maximum(counts, 1)
+
+    def replicates(self, controller: str, response: str) -> np.ndarray:
+        """``response`` per run (rows, Yates order) and subject (columns): shape (8, n)."""
+        cols: dict[int, list[float]] = {}
+        for s, r in self.trials(controller):
+            cols.setdefault(s["run"], []).append(r[response])
+        n = min(len(v) for v in cols.values()) if len(cols) == 8 else 0
+        return np.array([cols[run][:n] for run in range(8)]) if n else np.zeros((8, 0))
+
+    def significant_by_replicates(
+        self, controller: str, response: str, confidence: float = 0.95
+    ) -> tuple[str, ...]:
+        """Effects whose magnitude exceeds the t half-width from the between-subject
+        scatter (:func:`experiments.stats.replicate_standard_error`)."""
+        from .stats import half_width, replicate_standard_error
+
+        se, dof = replicate_standard_error(self.replicates(controller, response))
+        hw = half_width(se, dof, confidence)
+        return tuple(k for k, v in self.effects(controller, response).items() if abs(v) > hw)
 
     def overall_mean(self, controller: str, response: str) -> float:
         vals = [r[response] for _, r in self.trials(controller)]

@@ -171,7 +171,29 @@ def build(out_dir: Path, *, quick: bool = False, sweep_options=None) -> dict:
         sig[f"{response}/combined"] = {lvl: list(comb.significant(lvl)) for lvl in comb.half_widths}
         md += [comb.to_markdown(), ""]
     data["significant"] = sig
+    rep = {
+        f"{r}/{c}": list(study.significant_by_replicates(c, r))
+        for r in ("error_deg", "oscillation_deg")
+        for c in CONTROLLERS
+    }
+    data["significant_by_replicates_95"] = rep
     md += [
+        "The source pooled interactions into the standard error because its responses were "
+        "averaged over subjects. We keep every subject's response, so the between-subject "
+        "scatter gives an independent standard error (`replicate_standard_error`, "
+        f"{8 * (n - 1)} dof). Effects significant at 95 % that way:",
+        "",
+        "| response | " + " | ".join(CONTROLLERS) + " |",
+        "|---|" + "---|" * len(CONTROLLERS),
+    ]
+    for r in ("error_deg", "oscillation_deg"):
+        md.append(
+            f"| {r} | "
+            + " | ".join(", ".join(rep[f"{r}/{c}"]) or "none" for c in CONTROLLERS)
+            + " |"
+        )
+    md += [
+        "",
         f"The source found, for the error: traditional — "
         f"{SOURCE['significant_error']['traditional']}; DECAFF — "
         f"{SOURCE['significant_error']['decaff']}. Ours at 95 %: traditional — "
@@ -186,7 +208,10 @@ def build(out_dir: Path, *, quick: bool = False, sweep_options=None) -> dict:
         "source's 4.51 deg: the simulated subject's proprioception is exact, and the "
         "drum is placed to within the one-degree wire resolution and the calibration; the "
         "source's subjects reported by hand, with their own perceptual error, which no "
-        "device can remove.",
+        "device can remove. One surface stands out under DECAFF-A: soft and undamped at "
+        "29 Hz (K-B-S+), where the latched drum hands over to PWM force control on a 0 % "
+        "command and the surface is then felt only through its own small force — like the "
+        "traditional method; at 11 Hz the hold lasts long enough to be felt first.",
     ]
     headline = [
         f"chapter 4: error traditional {err['traditional']:.2f} vs DECAFF-A "
