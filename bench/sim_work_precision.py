@@ -274,29 +274,33 @@ def _with(params: WorldParams, **changes) -> WorldParams:
 
 
 def real_time_factors() -> dict:
-    """Steady-state real-time factor of 1 kHz trials, by effect."""
+    """Steady-state real-time factor of 1 kHz trials, by effect.
+
+    Each configuration runs in lockstep like ``experiments run`` (peak and
+    energy tracking on): 1 s of warm-up, then five 3 s windows; three
+    interleaved rounds over all configurations, best window kept (the
+    machine is shared: the best window is the least disturbed one).
+    """
     base = REPO / "scenes" / "all_effects_1khz.toml"
-
-    def rtf(overrides: list[str], effects_only: list[str] | None) -> float:
-        scene = load_scene(base, ["scene.duration_s=60", *overrides])
-        if effects_only is not None:
-            scene = _only_effects(scene, effects_only)
-        dev = scene.build_device(track_peak=True, track_energy=True)
-        for k in range(1, 1001):
-            dev.read(k / 1000)
-        best, k0 = math.inf, 1001
-        for _ in range(5):
-            t0 = time.perf_counter()
-            for k in range(k0, k0 + 500):
+    configs: dict[str, list[str] | None] = {"all": None, "none": []}
+    configs.update({name: [name] for name in EFFECTS})
+    best: dict[str, float] = dict.fromkeys(configs, 0.0)
+    for _round in range(3):
+        for name, only in configs.items():
+            scene = load_scene(base, ["scene.duration_s=100"])
+            if only is not None:
+                scene = _only_effects(scene, only)
+            dev = scene.build_device(track_peak=True, track_energy=True)
+            for k in range(1, 1001):
                 dev.read(k / 1000)
-            best = min(best, (time.perf_counter() - t0) / 0.5)
-            k0 += 500
-        return 1.0 / best
-
-    result = {"all": rtf([], None), "none": rtf([], [])}
-    for name in EFFECTS:
-        result[name] = rtf([], [name])
-    return result
+            k0 = 1001
+            for _ in range(5):
+                t0 = time.perf_counter()
+                for k in range(k0, k0 + 3000):
+                    dev.read(k / 1000)
+                best[name] = max(best[name], 3.0 / (time.perf_counter() - t0))
+                k0 += 3000
+    return best
 
 
 def _only_effects(scene, names: list[str]):

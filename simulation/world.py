@@ -233,6 +233,9 @@ class World:
         self.slew_limit_m_per_s = slew_limit_m_per_s
         self.actuator_lag_s = actuator_lag_s
         # a force on an absent or fixed drum does nothing (its rows are inert)
+        #: a subclass replacing ``_segment`` (the comparison integrators) must
+        #: see every segment; the inlined hot path below is World's own.
+        self._own_segment = type(self)._segment is not World._segment
         self._drum_force_hooks = tuple(drum_force_hooks) if params.drum == "servo" else ()
         self._f_drum_extra = 0.0
         self.wall = (
@@ -476,7 +479,7 @@ class World:
                 t_next = t_cap
             if t_next <= t:
                 t_next = t_end_s
-            if self._fns:
+            if self._fns or self._own_segment:
                 self._segment(t_next)
             else:  # the hot path: one exact step, nothing to locate
                 mode = self._mode

@@ -75,3 +75,14 @@ def test_radau_with_events_finds_the_contact() -> None:
     w = ComparisonWorld(params, intent, method="radau", rtol=1e-8)
     w.advance_to(0.15)
     assert w.first_contact_s == pytest.approx(exact.first_contact_s, abs=1e-6)
+
+
+def test_comparison_world_really_uses_its_integrator_without_events() -> None:
+    # a scene with no switching function must still go through the method
+    params, intent = _free_finger()
+    exact = World(params, intent)
+    exact.advance_to(0.2)
+    euler = ComparisonWorld(params, intent, method="euler", step_s=1e-3)
+    euler.advance_to(0.2)
+    assert euler.n_steps >= 200
+    assert abs(euler.s[2] - exact.s[2]) > 1e-6
