@@ -59,7 +59,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--stiffness", type=float, default=7142.0, help="K, N/m")
     p.add_argument("--damping", type=float, default=650.0, help="B, N s/m")
     p.add_argument("--exchange-hz", type=float, default=29.0, help="exchange rate S, Hz")
-    p.add_argument("--operator", default="grasp", help="operator script (see haptic-pc --help)")
+    p.add_argument(
+        "--operator", default="tap",
+        help="operator script (see haptic-pc --help); the default 'tap' makes repeated "
+        "grasps: rest 30 deg before the surface, press to 15 deg past it, 1.5 per second",
+    )
     p.add_argument(
         "--operator-param",
         action="append",
@@ -78,6 +82,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--summary", type=Path, help="write the summary JSON here")
     p.add_argument("--quiet", action="store_true", help="no live readout")
     return p
+
+
+def operator_params(args: argparse.Namespace) -> list[str]:
+    """The operator parameters: the user's, or for the default repeated grasps, ones that
+    fit the surface and the run length."""
+    if args.operator_param or args.operator not in ("tap", "tapping"):
+        return list(args.operator_param)
+    rate = 1.5
+    taps = 100000 if args.seconds == 0 else max(1, math.ceil(args.seconds * rate))
+    return [
+        f"rest_deg={max(0.0, args.surface - 30.0):g}",
+        f"press_deg={min(180.0, args.surface + 15.0):g}",
+        f"rate_hz={rate:g}",
+        f"taps={taps}",
+    ]
 
 
 def _tail_row(path: Path, header: list[str]) -> dict[str, str] | None:
@@ -190,7 +209,7 @@ class Run:
             str(self.log_path),
             "--no-keys",
         ]
-        for kv in args.operator_param:
+        for kv in operator_params(args):
             haptic += ["--operator-param", kv]
         haptic += ["--pace"] if args.pace else []
         self.haptic = self._spawn(haptic, "haptic_pc")

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 from collections.abc import Sequence
@@ -131,6 +132,15 @@ def build_parser() -> argparse.ArgumentParser:
         default=[],
         metavar="KEY=VALUE",
         help="a parameter of the operator script (repeatable), e.g. peak_speed_deg_s=500",
+    )
+    dev.add_argument(
+        "--drum-slew",
+        type=float,
+        default=1000.0,
+        metavar="DEG/S",
+        help="simulated drum: slew limit of its motor, deg/s at the finger (default 1000, "
+        "a geared DC motor; 0 = unlimited, which lets the force-limited servo overshoot "
+        "on large swings; a --scene names its own effects instead)",
     )
 
     cal = p.add_argument_group("calibration")
@@ -394,8 +404,14 @@ def _run(args: argparse.Namespace, err: TextIO) -> int:
     options: dict[str, object] = {}
     if args.device == "simulated":
         options = {"operator": args.operator, "operator_params": dict(args.operator_param)}
+        if args.drum_slew < 0:
+            _say("error: --drum-slew must be >= 0", err)
+            return EXIT_USAGE
         if args.scene:
-            options["scene"] = args.scene
+            options["scene"] = args.scene  # the scene file names its own effects
+        elif args.drum_slew > 0:
+            # deg/s at the finger -> m/s at the fingertip (r = 0.08 m, the default finger)
+            options["slew_limit_m_per_s"] = math.radians(args.drum_slew) * 0.08
     elif args.device == "replay":
         if not args.replay_log:
             _say("error: --device replay needs --replay-log FILE", err)
