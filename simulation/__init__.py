@@ -18,9 +18,11 @@ Modules, one idea each:
 * :mod:`~simulation.sensors` — pot transfer functions;
 * :mod:`~simulation.device` — :class:`SimulatedDevice`, haptic_pc's backend;
 * :mod:`~simulation.scene` — TOML scenes, validated;
+* :mod:`~simulation.batch` — many traditional-wall scenes at once (numpy);
 * :mod:`~simulation.integrators` — the usual alternatives, for the benchmark.
 """
 
+from .batch import BatchWalls
 from .device import SimulatedDevice, TrueState
 from .effects import EFFECTS, EffectError, build_effects
 from .operator import SCRIPTS, OperatorScript, Subject, make_script, random_subject
@@ -32,6 +34,7 @@ from .world import World
 
 __all__ = [
     "DRUM_POT",
+    "BatchWalls",
     "EFFECTS",
     "FINGER_POT",
     "SCRIPTS",

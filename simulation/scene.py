@@ -17,6 +17,7 @@ needs no new files. Tables:
                 parameters, and optional subject_seed (a randomised subject)
 ``[effects.NAME]`` one table per effect (:data:`simulation.effects.EFFECTS`)
 ``[foot_switch]`` released = [[t0, t1], ...] intervals with the pedal up
+``[kill]``      active = [[t0, t1], ...] intervals with the emergency stop on
 """
 
 from __future__ import annotations
@@ -60,7 +61,17 @@ WORLD_KEYS = {
     "max_step_s": "pos",
     "operator_rate_hz": "pos",
 }
-TOP_KEYS = ("scene", "world", "finger", "drum", "wall", "operator", "effects", "foot_switch")
+TOP_KEYS = (
+    "scene",
+    "world",
+    "finger",
+    "drum",
+    "wall",
+    "operator",
+    "effects",
+    "foot_switch",
+    "kill",
+)
 #: controllers ``experiments run`` knows; haptic_pc adds its own later.
 KNOWN_CONTROLLERS = ["none"]
 
@@ -141,6 +152,7 @@ class Scene:
     drum_target_deg: float | None
     foot_released: tuple[tuple[float, float], ...]
     raw: Mapping[str, Any]
+    kill_active: tuple[tuple[float, float], ...] = ()
 
     @property
     def surface_deg(self) -> float:
@@ -176,13 +188,19 @@ class Scene:
         script = self.script
         scripted = type(script).foot_switch is not OperatorScript.foot_switch
 
+        kill_active = self.kill_active
+
         def foot(t: float) -> bool:
             return script.foot_switch(t) and not any(a <= t < b for a, b in released)
+
+        def kill(t: float) -> bool:
+            return any(a <= t < b for a, b in kill_active)
 
         return SimulatedDevice(
             world,
             sensor_hooks=build.sensor_hooks,
             foot_switch=foot if (released or scripted) else None,
+            kill=kill if kill_active else None,
         )
 
 
@@ -308,17 +326,8 @@ def _parse(raw: Mapping[str, Any]) -> Scene:
     for name in effects:
         if name not in EFFECTS:
             raise SceneError(f"effects.{name}: unknown effect; known effects: {', '.join(EFFECTS)}")
-    fs = raw.get("foot_switch", {})
-    released: list[tuple[float, float]] = []
-    if fs:
-        if not isinstance(fs, Mapping) or set(fs) - {"released"}:
-            raise _expect("foot_switch", fs, "a table with 'released' = [[t0, t1], ...]")
-        for i, pair in enumerate(fs.get("released", [])):
-            where = f"foot_switch.released[{i}]"
-            if not (isinstance(pair, list) and len(pair) == 2):
-                raise _expect(where, pair, "[t0_s, t1_s]")
-            a, b = (_check(where, v, "nonneg") for v in pair)
-            released.append((a, b))
+    released = _intervals(raw, "foot_switch", "released")
+    kill_active = _intervals(raw, "kill", "active")
     duration = float(sc.get("duration_s", max(script.duration_s + 0.5, 1.0)))
     seed = int(sc.get("seed", 0))
     record = float(sc.get("record_rate_hz", wall.sample_rate_hz if wall else 1000.0))
@@ -336,9 +345,27 @@ def _parse(raw: Mapping[str, Any]) -> Scene:
         drum_target_deg=None if target is None else float(target),
         foot_released=tuple(released),
         raw=raw,
+        kill_active=tuple(kill_active),
     )
     scene.effect_build()  # validate effect parameters now
     return scene
+
+
+def _intervals(raw: Mapping[str, Any], table: str, key: str) -> list[tuple[float, float]]:
+    """``[table] key = [[t0, t1], ...]`` as a list of (t0_s, t1_s)."""
+    tab = raw.get(table, {})
+    out: list[tuple[float, float]] = []
+    if not tab:
+        return out
+    if not isinstance(tab, Mapping) or set(tab) - {key}:
+        raise _expect(table, tab, f"a table with '{key}' = [[t0, t1], ...]")
+    for i, pair in enumerate(tab.get(key, [])):
+        where = f"{table}.{key}[{i}]"
+        if not (isinstance(pair, list) and len(pair) == 2):
+            raise _expect(where, pair, "[t0_s, t1_s]")
+        a, b = (_check(where, v, "nonneg") for v in pair)
+        out.append((a, b))
+    return out
 
 
 def load_scene(path: str | Path, overrides: Sequence[str] = ()) -> Scene:

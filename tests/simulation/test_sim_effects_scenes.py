@@ -228,12 +228,20 @@ def test_energy_observer_through_the_device() -> None:
     assert obs["dissipated_j"] > 0
 
 
-def test_foot_switch_is_scriptable() -> None:
-    raw = {**SERVO_SCENE, "foot_switch": {"released": [[0.2, 0.3]]}}
+def test_foot_switch_and_kill_are_scriptable() -> None:
+    raw = {
+        **SERVO_SCENE,
+        "foot_switch": {"released": [[0.2, 0.3]]},
+        "kill": {"active": [[0.4, 0.5]]},
+    }
     dev = parse_scene(raw).build_device()
     assert dev.read(0.1).foot_switch_pressed
     assert not dev.read(0.25).foot_switch_pressed
-    assert dev.read(0.35).foot_switch_pressed
+    assert dev.read(0.35).foot_switch_pressed and not dev.read(0.35).kill
+    assert dev.read(0.45).kill
+    assert not dev.read(0.55).kill
+    with pytest.raises(SceneError, match="kill.active"):
+        parse_scene({**SERVO_SCENE, "kill": {"active": [[0.1]]}})
 
 
 # --------------------------------------------------------------- operator
