@@ -12,6 +12,7 @@ Modules, one idea each:
 * :mod:`~simulation.linear` — exact zero-order-hold stepping, compiled;
 * :mod:`~simulation.events` — locating contact and saturation inside a step;
 * :mod:`~simulation.sampled_wall` — F = K x + B x' at sample instants, held;
+* :mod:`~simulation.modes` — the linear modes (matrices, energy forms);
 * :mod:`~simulation.world` — finger + drum + wall, stepped to any time;
 * :mod:`~simulation.operator` — operator scripts and randomised subjects;
 * :mod:`~simulation.effects` — the registry of scene-declared effects;
