@@ -206,3 +206,41 @@ def test_saturation_makes_bounded_limit_cycle() -> None:
     a2 = max(late[500:]) - min(late[500:])
     assert a2 == pytest.approx(a1, rel=0.2)
     assert abs(world.energy_injected_j) < 1e-9
+
+
+@settings(max_examples=20, deadline=None)
+@given(
+    k=st.floats(0.0, 1e6),
+    bw=st.floats(0.0, 1e4),
+    rate=st.sampled_from([11.0, 29.0, 1000.0]),
+    delay_samples=st.floats(0.0, 2.0),
+    speed=st.sampled_from([100.0, 974.0, 2000.0]),
+)
+@example(k=1e6, bw=1e4, rate=11.0, delay_samples=1.5, speed=2000.0)
+@example(k=7142.0, bw=650.0, rate=1000.0, delay_samples=0.0, speed=974.0)
+def test_saturating_wall_stays_bounded_and_the_stepper_passive(k, bw, rate, delay_samples, speed):
+    wall = WallParams(
+        surface_deg=60.0,
+        stiffness_n_per_m=k,
+        damping_n_s_per_m=bw,
+        sample_rate_hz=rate,
+        delay_s=delay_samples / rate,
+    )
+    params = WorldParams(drum="none", coupled=True, wall=wall, initial_deg=20.0)
+    x0, v = deg_to_m(20.0, R), deg_to_m(speed, R)
+    x1 = deg_to_m(80.0, R)
+
+    def intent(t: float) -> tuple[float, float]:
+        x = x0 + v * t
+        return (x, v) if x < x1 else (x1, 0.0)
+
+    world = World(params, intent, track_energy=True)
+    lo, hi = math.inf, -math.inf
+    for i in range(1, 801):
+        world.advance_to(i * 1e-3)
+        lo, hi = min(lo, world.finger_deg), max(hi, world.finger_deg)
+    assert all(math.isfinite(c) for c in world.s)
+    # F_max = 10 N against a 100 N/m hand: the finger cannot be thrown past ~ -100..200 deg
+    assert -150.0 < lo and hi < 250.0
+    scale = abs(world.work_external_j) + world.dissipated_j + 1e-6
+    assert world.energy_worst_piece_j <= 1e-9 * scale
