@@ -1,0 +1,764 @@
+"""What accuracy costs in time: contact error, penetration and oscillation vs S and baud.
+
+Rules of this module: every number comes from an in-process lockstep run
+(:func:`haptic_pc.simulated.run_simulated`: simulated device, the real haptic
+core and controllers, vr_pc's contact model and the real byte codec, no
+serial port, no sleeping). One grid point is one run, computed by the
+module-level :func:`accuracy_point` (a pure function of its JSON scene) and
+run in parallel and cached by :func:`experiments.sweep.sweep`.
+:func:`build` is what ``experiments/report.py`` calls.
+
+The scene (every run)
+---------------------
+
+* Rigid surface: K = 7142 N/m, B = 650 N·s/m for S <= 11 Hz and 246 N·s/m
+  above (the source's pairing of B with its two exchange rates, extended to
+  the whole S axis: "low" rates take the low-rate B). B hardly matters here:
+  K alone saturates F_max = 10 N within about one degree.
+* Surfaces at 41.3, 52.6 and 63.7 deg (inside the source's 40–70 deg,
+  with different fractional parts so the one-degree rounding is averaged,
+  and different contact instants so the exchange phase is too). Numbers are
+  means over the surfaces. ``quick`` (for tests) keeps the surfaces and the
+  fast grasp but runs S = 11, 29, 100 Hz and 9600 baud only.
+* Operator: :class:`simulation.operator.FastGrasp` from 20 deg to 20 deg past
+  the surface (so the hand keeps pressing, about 2.8 N, after contact) with a
+  peak speed of 500 deg/s (fast) or 150 deg/s (slow), starting at
+  ``start_s = 0.3`` s so the drum, which starts retracted at 180 deg, has
+  settled. The run lasts until 1.0 s after the intended move ends.
+* World effect: ``slew_limit_m_per_s = 1.5`` on the drum servo reference
+  (1074 deg/s at r = 0.08 m), so the unlimited position servo does not
+  overshoot on the first big swing.
+
+What is measured (on the world's *true* finger angle, ``probes["true_deg"]``)
+------------------------------------------------------------------------------
+
+* **contact error** = the finger's angle at its *first stop* minus the
+  surface, deg (signed: negative = stopped short, e.g. by DECAFF's drum
+  calibration or DECAFF-B's early latch; positive = past the surface). The
+  first stop is the first cycle, after the finger has moved 2 deg from its
+  start, at which it stops advancing. Tables give the mean of ``|error|``
+  over the surfaces (the signed mean is in ``data``).
+* **peak penetration** = ``max(true beta) - surface`` over the run, >= 0.
+* **oscillation** = max - min of the true finger angle over the last 0.5 s
+  (the finger pressing on the surface); the source's measure, max - min of
+  the last 10 betas sent, is in ``data`` as ``osc_reports_deg``.
+
+Exchange rate and baud rate
+---------------------------
+
+The core exchanges every ``round(1000 / S)`` cycles of its 1 kHz loop, so the
+S actually run is ``1000 / round(1000 / S)`` (29 -> 29.4 Hz). The reply
+arrives after two bytes of wire time, ``delay = 2 * 10 bits / baud`` (2.08 ms
+at 9600). The fastest usable exchange at a baud rate is the wire limit
+``1 / delay`` capped by the loop: the exchange period must be a whole number
+of cycles no shorter than the round trip, ``every = ceil(delay * 1000)``
+(9600 -> 3 cycles = 333 Hz; 19200 -> 2 = 500 Hz; 38400 and faster -> 1 =
+1000 Hz). The baud table runs each baud at S = 29 Hz (the delay alone) and
+at its fastest S.
+
+The cost of the one-degree byte (the "fine wire")
+-------------------------------------------------
+
+The normal wire sends whole-degree beta up and whole-degree alpha (and
+whole-percent force) down. The hypothetical *fine wire* keeps every byte
+and the codec, but lets the floats that were rounded travel beside them:
+
+* :class:`_BetaTap` wraps the :class:`~haptic_pc.core.HapticCore` (a proxy
+  the lockstep stepper calls instead) and remembers each cycle's float beta;
+* :class:`FineContactModel` is vr_pc's :class:`~vr_pc.contact_model.ContactModel`
+  fed that float beta instead of the byte's whole degree (same formulas:
+  alpha, penetration, backward-difference velocity, force, zone test); it
+  still answers with the normal byte (so the core, the watchdog and the
+  traditional law see the usual codes) and queues, per reply, the float
+  ``(beta, alpha)`` it used;
+* :class:`FineDecaffA` is DECAFF-A taking the float ``alpha`` and the float
+  ``beta`` the display saw from that queue instead of the whole degrees
+  (DECAFF-B and traditional do not use alpha's value: for them the fine wire
+  is the float beta at the display).
+
+Replies and queue entries stay in step because the display answers every
+beta report exactly once and never answers a mode report.
+
+Why not just feed the float beta to the display: DECAFF-A places the drum at
+``beta_sent + alpha``; with both whole degrees that is ``round(s)`` exactly
+(``round(s - n) = round(s) - n``), so the normal wire's placement error is
+``s - round(s)``, at most 0.5 deg; a float beta with a whole-degree alpha
+would be *worse* (up to 1 deg). Only both together remove the rounding.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import functools
+import math
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "BAUDS",
+    "EXCHANGE_HZ",
+    "FineContactModel",
+    "FineDecaffA",
+    "accuracy_point",
+    "build",
+    "max_exchange_hz",
+    "reply_delay_s",
+]
+
+VERSION = "1"
+
+#: Exchange rates of the S sweep (Hz, before rounding to whole loop cycles).
+EXCHANGE_HZ = (5.0, 8.0, 11.0, 15.0, 20.0, 29.0, 40.0, 60.0, 100.0, 150.0, 200.0, 333.0)
+#: Baud rates of the baud sweep.
+BAUDS = (9600, 19200, 38400, 57600, 115200)
+CONTROLLERS = ("decaff-a", "decaff-b", "traditional")
+SPEEDS_DEG_S = (500.0, 150.0)
+SURFACES_DEG = (41.3, 52.6, 63.7)
+K_RIGID = 7142.0
+LOOP_HZ = 1000.0
+START_DEG = 20.0
+START_S = 0.3
+PRESS_DEG = 20.0
+SETTLE_S = 1.0
+OSC_WINDOW_S = 0.5
+SLEW_M_PER_S = 1.5
+#: DECAFF-B's zone depth (deg): its latch needs beta' T below it (eq. 5.5).
+ZONE_DEG = 10.0
+
+#: Exchange rates of the one-degree comparison.
+FINE_HZ = (29.0,)
+#: Surfaces of the one-degree comparison (fractional parts spread over 0..1).
+FINE_SURFACES_DEG = (41.3, 44.9, 48.1, 52.6, 56.45, 59.8, 63.7, 66.2)
+
+QUICK_EXCHANGE_HZ = (11.0, 29.0, 100.0)
+QUICK_BAUDS = (9600,)
+
+
+def damping_for(exchange_hz: float) -> float:
+    """The source's B for an exchange rate: 650 at <= 11 Hz, else 246 N·s/m."""
+    return 650.0 if exchange_hz <= 11.0 else 246.0
+
+
+def reply_delay_s(baud: float) -> float:
+    """Round trip of one byte each way at ``baud`` (8N1), s."""
+    from shared.link import wire_time_s
+
+    return 2.0 * wire_time_s(baud)
+
+
+def max_exchange_hz(baud: float, loop_hz: float = LOOP_HZ) -> float:
+    """The fastest usable exchange rate: the wire limit, on whole loop cycles, Hz."""
+    every = max(1, math.ceil(reply_delay_s(baud) * loop_hz - 1e-9))
+    return loop_hz / every
+
+
+def actual_exchange_hz(exchange_hz: float, loop_hz: float = LOOP_HZ) -> float:
+    """The exchange rate the core really runs for a requested one."""
+    return loop_hz / max(1, round(loop_hz / exchange_hz))
+
+
+# -- the fine wire -----------------------------------------------------------------
+
+
+class _BetaTap:
+    """A proxy for the haptic core that remembers each cycle's float beta."""
+
+    def __init__(self, core: Any) -> None:
+        self._core = core
+        self.beta_deg = math.nan
+
+    def cycle(self, reading: Any, received: Any = ()) -> Any:
+        res = self._core.cycle(reading, received)
+        self.beta_deg = res.beta_deg
+        return res
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._core, name)
+
+
+@functools.cache
+def _fine_model_class() -> type:
+    import protocol
+    from protocol import Status, StatusCode
+    from vr_pc.contact_model import ContactModel, ContactState
+
+    class _Fine(ContactModel):
+        """vr_pc's contact model fed the float beta of a :class:`_BetaTap`."""
+
+        def __init__(self, surface: Any, params: Any, tap: _BetaTap) -> None:
+            super().__init__(surface, params)
+            self.tap = tap
+            #: float (beta, alpha) per reply, oldest first (read by FineDecaffA).
+            self.fine: collections.deque[tuple[float, float]] = collections.deque()
+
+        def update(self, beta_deg: Any, t_s: float) -> Any:  # float beta allowed
+            b = float(self.tap.beta_deg)
+            if not math.isfinite(b):
+                b = float(beta_deg)
+            p, s = self.params, self.surface
+            r = p.fingertip_length_m
+            if self._ref is None:
+                self._ref, self._velocity = (b, t_s), 0.0
+            elif t_s - self._ref[1] > 0:
+                self._velocity = r * math.radians(b - self._ref[0]) / (t_s - self._ref[1])
+                self._ref = (b, t_s)
+            v = self._velocity
+            alpha = min(s.position_deg - b, float(p.alpha_max_deg))
+            pen_deg = max(0.0, b - s.position_deg)
+            pen_m = r * math.radians(pen_deg)
+            spring = s.stiffness_n_per_m * pen_m if pen_deg > 0 else 0.0
+            damper = s.damping_n_s_per_m * v if pen_deg > 0 else 0.0
+            raw = spring + damper
+            force = min(max(raw, 0.0), p.f_max_n)
+            percent = 100.0 * force / p.f_max_n
+            command = protocol.command_for_contact(alpha, percent)
+            if p.coding == "decaff-b" and isinstance(command, protocol.PreContact):
+                occupied = s.position_deg - b <= p.zone_depth_deg
+                command = Status(StatusCode.ZONE_OCCUPIED if occupied else StatusCode.ZONE_EMPTY)
+            self.fine.append((b, max(alpha, 0.0)))
+            state = ContactState(
+                beta_deg=int(beta_deg),
+                t_s=t_s,
+                alpha_deg=alpha,
+                penetration_deg=pen_deg,
+                penetration_m=pen_m,
+                velocity_m_per_s=v,
+                spring_force_n=spring,
+                damping_force_n=damper,
+                force_n=force,
+                force_percent=percent,
+                saturated=raw > p.f_max_n,
+                command=command,
+                reply_byte=protocol.encode_command(command),
+            )
+            self.last = state
+            return state
+
+    return _Fine
+
+
+def FineContactModel(surface: Any, params: Any, tap: _BetaTap) -> Any:  # noqa: N802 - a factory
+    """A :class:`~vr_pc.contact_model.ContactModel` that computes from ``tap``'s float beta."""
+    return _fine_model_class()(surface, params, tap)
+
+
+@functools.cache
+def _fine_decaff_a_class() -> type:
+    from haptic_pc.controllers import DecaffA
+    from protocol import Force, PreContact, Status
+
+    class _FineA(DecaffA):
+        """DECAFF-A reading the float (beta, alpha) the fine display used."""
+
+        def __init__(self, fine: collections.deque, **kw: Any) -> None:
+            super().__init__(**kw)
+            self.fine = fine
+
+        def on_command(self, msg: Any, ctx: Any) -> None:
+            if isinstance(msg, Status):
+                return
+            beta, alpha = self.fine.popleft() if self.fine else (ctx.beta_sent_deg, None)
+            if isinstance(msg, PreContact) and alpha is not None:
+                self._last.note(msg)
+                a = min(alpha, float(self.alpha_max_deg))
+                if a > self.alpha_star_deg:
+                    self.latched_deg = None
+                elif self.latched_deg is None:
+                    self.latched_deg = beta + a
+                self._alpha = a
+                self._beta_ref = beta
+                return
+            if isinstance(msg, Force):
+                self._last.note(msg)
+                if self.latched_deg is None:
+                    self.latched_deg = beta
+                return
+            super().on_command(msg, ctx)
+
+    return _FineA
+
+
+def FineDecaffA(fine: collections.deque, **kw: Any) -> Any:  # noqa: N802 - a factory
+    """DECAFF-A taking float beta and alpha from ``fine`` (a FineContactModel's queue)."""
+    return _fine_decaff_a_class()(fine, **kw)
+
+
+def calibration_point(scene: Mapping[str, Any]) -> dict:
+    """The scripted calibration every run uses, as a dict (swept so it is disk-cached).
+
+    The same one :func:`haptic_pc.simulated.run_simulated` records by default
+    (a simulated person calibrating the simulated device, about 10–25 s of
+    computing); ``scene`` is ``{"calibration": "default"}``.
+    """
+    from haptic_pc.simulated import simulated_calibration
+
+    return simulated_calibration().to_dict()
+
+
+@functools.cache
+def _calibration(frozen: str) -> Any:
+    import json
+
+    from haptic_pc.calibration import Calibration
+
+    return Calibration.from_dict(json.loads(frozen))
+
+
+def _run_fine(
+    controller: str,
+    surface: Any,
+    operator_params: dict,
+    *,
+    seconds: float,
+    exchange_hz: float,
+    delay_s: float,
+    world_options: dict,
+    calibration: Any,
+) -> Any:
+    """:func:`run_simulated` with the fine wire (same calibration, core and world)."""
+    from haptic_pc.controllers import make_controller
+    from haptic_pc.core import CoreConfig, HapticCore, exchange_every_for
+    from haptic_pc.lockstep import run_lockstep
+    from haptic_pc.safety import SafetyConfig
+    from haptic_pc.simulated import open_simulated
+    from vr_pc.contact_model import ContactParams
+
+    dev = open_simulated("fast_grasp", operator_params=operator_params, **world_options)
+    ctl_probe = make_controller(controller)
+    params = dataclasses.replace(ContactParams(), coding=ctl_probe.coding)
+
+    config = CoreConfig(
+        rate_hz=LOOP_HZ,
+        exchange_every=exchange_every_for(LOOP_HZ, exchange_hz),
+        safety=SafetyConfig(),
+    )
+
+    def core_for(ctl: Any) -> Any:
+        return HapticCore(
+            calibration,
+            ctl,
+            config=config,
+            servo_min_v=dev.servo_min_v,
+            servo_max_v=dev.servo_max_v,
+        )
+
+    fine_queue: collections.deque = collections.deque()
+    ctl = FineDecaffA(fine_queue) if controller == "decaff-a" else ctl_probe
+    tap = _BetaTap(core_for(ctl))
+    model = FineContactModel(surface, params, tap)
+    model.fine = fine_queue
+
+    def probe(d: Any) -> dict[str, float]:
+        return {"true_deg": d.world.finger_deg, "true_drum_deg": d.world.drum_deg}
+
+    return run_lockstep(tap, dev, model.respond, seconds=seconds, delay_s=delay_s, probe=probe)
+
+
+# -- one grid point -----------------------------------------------------------------
+
+
+def first_stop_index(true_deg: np.ndarray, start_deg: float, moved_deg: float = 2.0) -> int:
+    """The cycle the finger first stops advancing after moving ``moved_deg`` (-1: never)."""
+    moving = np.flatnonzero(true_deg > start_deg + moved_deg)
+    if not moving.size:
+        return -1
+    i = int(moving[0])
+    d = np.diff(true_deg[i:])
+    stop = np.flatnonzero(d <= 0)
+    return i + (int(stop[0]) if stop.size else len(d))
+
+
+def accuracy_point(scene: Mapping[str, Any]) -> dict[str, Any]:
+    """One lockstep run; ``scene``: controller, exchange_hz, delay_s, speed_deg_s,
+    surface_deg, damping (N·s/m), wire ("byte" or "fine")."""
+    from haptic_pc.simulated import run_simulated
+    from vr_pc.contact_model import Surface
+
+    s = float(scene["surface_deg"])
+    speed = float(scene["speed_deg_s"])
+    hz = float(scene["exchange_hz"])
+    surface = Surface(s, K_RIGID, float(scene["damping"]))
+    op = {
+        "start_deg": START_DEG,
+        "target_deg": s + PRESS_DEG,
+        "peak_speed_deg_s": speed,
+        "start_s": START_S,
+    }
+    move_s = 1.875 * (s + PRESS_DEG - START_DEG) / speed
+    seconds = round(START_S + move_s + SETTLE_S, 3)
+    world_options = {"slew_limit_m_per_s": SLEW_M_PER_S}
+    import json
+
+    cal = _calibration(json.dumps(scene["calibration"], sort_keys=True))
+    kw = {
+        "seconds": seconds,
+        "exchange_hz": hz,
+        "delay_s": float(scene["delay_s"]),
+        "calibration": cal,
+    }
+    if scene.get("wire", "byte") == "fine":
+        res = _run_fine(scene["controller"], surface, op, world_options=world_options, **kw)
+    else:
+        res = run_simulated(
+            scene["controller"],
+            surface,
+            "fast_grasp",
+            operator_params=op,
+            world_options=world_options,
+            **kw,
+        )
+    true = np.asarray(res.probes["true_deg"])
+    j = first_stop_index(true, START_DEG)
+    stop = float(true[j]) if j >= 0 else math.nan
+    sel = res.t_s >= res.t_s[-1] - OSC_WINDOW_S
+    period = 1.0 / actual_exchange_hz(hz)
+    return {
+        "actual_hz": actual_exchange_hz(hz),
+        "contact_error_deg": stop - s,
+        "stop_deg": stop,
+        # the drum target the controller commanded when the finger stopped (its frame)
+        "gamma_at_stop_deg": float(res.gamma_deg[j]) - s if j >= 0 else math.nan,
+        "peak_penetration_deg": float(max(0.0, true.max() - s)),
+        "oscillation_deg": float(np.ptp(true[sel])),
+        "osc_reports_deg": res.oscillation_last_reports_deg(10),
+        "beta_dot_T_deg": speed * period,
+        "ended_early": res.ended_early,
+    }
+
+
+# -- the grids -----------------------------------------------------------------------
+
+
+def _scene(ctl: str, hz: float, delay: float, speed: float, surf: float, wire: str) -> dict:
+    return {
+        "controller": ctl,
+        "exchange_hz": float(hz),
+        "delay_s": float(delay),
+        "speed_deg_s": float(speed),
+        "surface_deg": float(surf),
+        "damping": damping_for(hz),
+        "wire": wire,
+    }
+
+
+def _grids(quick: bool, calibration: dict) -> dict[str, list[dict]]:
+    rates = QUICK_EXCHANGE_HZ if quick else EXCHANGE_HZ
+    bauds = QUICK_BAUDS if quick else BAUDS
+    speeds = SPEEDS_DEG_S[:1] if quick else SPEEDS_DEG_S
+    surfaces = SURFACES_DEG
+    d9600 = reply_delay_s(9600)
+    grids: dict[str, list[dict]] = {"rate": [], "baud": [], "fine": []}
+    for ctl in CONTROLLERS:
+        for v in speeds:
+            for hz in rates:
+                for s in surfaces:
+                    grids["rate"].append(_scene(ctl, hz, d9600, v, s, "byte"))
+            for baud in bauds if v == speeds[0] else ():
+                for hz in sorted({29.0, max_exchange_hz(baud)}):
+                    for s in surfaces:
+                        grids["baud"].append(_scene(ctl, hz, reply_delay_s(baud), v, s, "byte"))
+            for hz in FINE_HZ:
+                for s in FINE_SURFACES_DEG[:2] if quick else FINE_SURFACES_DEG:
+                    for wire in ("byte", "fine"):
+                        grids["fine"].append(_scene(ctl, hz, d9600, v, s, wire))
+    for scenes in grids.values():
+        for sc in scenes:
+            sc["calibration"] = calibration
+    return grids
+
+
+def _mean_rows(scenes: list[dict], values: list[dict], keys: tuple[str, ...]) -> dict:
+    """Average the runs over surfaces: {(ctl, speed, hz, delay, wire): summary}."""
+    groups: dict[tuple, list[dict]] = collections.defaultdict(list)
+    for sc, val in zip(scenes, values, strict=True):
+        if val is None:
+            continue
+        k = (sc["controller"], sc["speed_deg_s"], sc["exchange_hz"], sc["delay_s"], sc["wire"])
+        groups[k].append(val)
+    out = {}
+    for k, vals in groups.items():
+        row = {"n": len(vals), "actual_hz": vals[0]["actual_hz"]}
+        row["beta_dot_T_deg"] = vals[0]["beta_dot_T_deg"]
+        errs = np.array([v["contact_error_deg"] for v in vals])
+        row["contact_error_deg"] = float(np.nanmean(np.abs(errs)))
+        row["contact_error_signed_deg"] = float(np.nanmean(errs))
+        for key in keys:
+            row[key] = float(np.mean([v[key] for v in vals]))
+        out[k] = row
+    return out
+
+
+_KEYS = ("peak_penetration_deg", "oscillation_deg", "osc_reports_deg")
+
+
+def _fmt(x: float) -> str:
+    return "–" if x is None or not math.isfinite(x) else f"{x:.2f}"
+
+
+def _plot_rate(path: Path, rate: dict, speeds: tuple, rates: tuple) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    d9600 = reply_delay_s(9600)
+    fig, axes = plt.subplots(3, len(speeds), figsize=(5.2 * len(speeds), 9), squeeze=False)
+    metrics = (
+        ("contact_error_deg", "|contact error| (deg)"),
+        ("peak_penetration_deg", "peak penetration (deg)"),
+        ("oscillation_deg", "oscillation, last 0.5 s (deg)"),
+    )
+    colours = {"decaff-a": "tab:blue", "decaff-b": "tab:green", "traditional": "tab:red"}
+    for c, v in enumerate(speeds):
+        for r, (key, label) in enumerate(metrics):
+            ax = axes[r][c]
+            for ctl in CONTROLLERS:
+                rows = [rate.get((ctl, v, hz, d9600, "byte")) for hz in rates]
+                xs = [row["actual_hz"] for row in rows if row]
+                ys = [row[key] for row in rows if row]
+                ax.plot(xs, ys, "o-", color=colours[ctl], label=ctl, ms=4)
+            if key == "contact_error_deg":
+                # DECAFF-B's design limit beta' T = zone depth (eq. 5.5)
+                ax.axvline(v / ZONE_DEG, color="tab:green", ls=":", lw=1)
+            ax.set_xscale("log")
+            ax.set_xlabel("exchange rate S (Hz)")
+            ax.set_ylabel(label)
+            ax.grid(True, which="both", alpha=0.3)
+            if r == 0:
+                ax.set_title(f"fast grasp peak {v:.0f} deg/s")
+                ax.legend(fontsize=8)
+    fig.suptitle("Rigid surface (K = 7142 N/m) vs exchange rate, 9600 baud")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def _plot_baud(path: Path, baud_rows: dict, speeds: tuple, bauds: tuple) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    colours = {"decaff-a": "tab:blue", "decaff-b": "tab:green", "traditional": "tab:red"}
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    v = speeds[0]
+    for ax, key, label in (
+        (axes[0], "contact_error_deg", "|contact error| (deg)"),
+        (axes[1], "oscillation_deg", "oscillation (deg)"),
+    ):
+        for ctl in CONTROLLERS:
+            ys = []
+            for baud in bauds:
+                row = baud_rows.get((ctl, v, max_exchange_hz(baud), reply_delay_s(baud), "byte"))
+                ys.append(row[key] if row else math.nan)
+            ax.plot(bauds, ys, "o-", color=colours[ctl], label=ctl)
+        ax.set_xscale("log")
+        ax.set_xlabel("baud rate (fastest exchange at each)")
+        ax.set_ylabel(label)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(f"Rigid surface vs baud rate, grasp {v:.0f} deg/s")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def build(out_dir: Path, *, quick: bool = False, sweep_options: Any = None) -> dict[str, Any]:
+    """Run the sweeps, write the figures into ``out_dir``, return the section."""
+    from experiments.sweep import sweep
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    cal = sweep(
+        calibration_point,
+        [{"calibration": "default"}],
+        version=VERSION,
+        options=sweep_options,
+        workers=1,
+        raise_on_error=True,
+        desc="calibration",
+    )[0]
+    grids = _grids(quick, cal)
+    names = list(grids)
+    allscenes = [sc for n in names for sc in grids[n]]
+    result = sweep(
+        accuracy_point, allscenes, version=VERSION, options=sweep_options, desc="accuracy"
+    )
+    values = list(result)
+    split, i = {}, 0
+    for n in names:
+        split[n] = values[i : i + len(grids[n])]
+        i += len(grids[n])
+    rate = _mean_rows(grids["rate"], split["rate"], _KEYS)
+    baud_rows = _mean_rows(grids["baud"], split["baud"], _KEYS)
+    fine_surfaces = FINE_SURFACES_DEG[:2] if quick else FINE_SURFACES_DEG
+    fine_by: dict[tuple, dict] = {}
+    for sc, val in zip(grids["fine"], split["fine"], strict=True):
+        key = (sc["controller"], sc["speed_deg_s"], sc["exchange_hz"], sc["surface_deg"])
+        fine_by.setdefault(key, {})[sc["wire"]] = val
+    fine_pairs: dict[tuple, list] = collections.defaultdict(list)
+    for (ctl, v, hz, _s), wires in fine_by.items():
+        if wires.get("byte") is not None and wires.get("fine") is not None:
+            fine_pairs[(ctl, v, hz)].append((wires["byte"], wires["fine"]))
+
+    rates = QUICK_EXCHANGE_HZ if quick else EXCHANGE_HZ
+    bauds = QUICK_BAUDS if quick else BAUDS
+    speeds = SPEEDS_DEG_S[:1] if quick else SPEEDS_DEG_S
+    d9600 = reply_delay_s(9600)
+    figures = ["accuracy_vs_rate.png", "accuracy_vs_baud.png"]
+    _plot_rate(out_dir / figures[0], rate, speeds, rates)
+    _plot_baud(out_dir / figures[1], baud_rows, speeds, bauds)
+
+    md: list[str] = []
+    data: dict[str, Any] = {"rate": [], "baud": [], "fine": [], "failures": len(result.failures)}
+    n_surf = len(SURFACES_DEG)
+    md.append(
+        "Rigid surface K = 7142 N/m (B = 650 N·s/m at S <= 11 Hz, else 246), fast grasp from "
+        f"20 deg to 20 deg past the surface, mean over {n_surf} surface position(s) in 40–70 deg; "
+        "lockstep runs of the real core, controllers, contact model and codec against the "
+        "simulated device (drum slew limit 1.5 m/s). Contact error: true finger angle at its "
+        "first stop minus the surface (mean absolute error); penetration: peak true angle past the "
+        "surface; oscillation: max − min of the true angle over the last 0.5 s of pressing "
+        "(the source's last-10-reports measure is in the data).\n"
+    )
+    md.append(f"![accuracy vs exchange rate]({figures[0]})\n")
+    for v in speeds:
+        md.append(
+            f"\n**Exchange rate, 9600 baud, grasp {v:.0f} deg/s** (contact error / peak "
+            "penetration / oscillation, deg)\n"
+        )
+        md.append("| S (Hz) | β′T (deg) | " + " | ".join(CONTROLLERS) + " |")
+        md.append("|---|---|" + "---|" * len(CONTROLLERS))
+        for hz in rates:
+            cells = []
+            bt = None
+            for ctl in CONTROLLERS:
+                row = rate.get((ctl, v, hz, d9600, "byte"))
+                if row is None:
+                    cells.append("failed")
+                    continue
+                bt = row["beta_dot_T_deg"]
+                cells.append(
+                    f"{_fmt(row['contact_error_deg'])} / {_fmt(row['peak_penetration_deg'])} / "
+                    f"{_fmt(row['oscillation_deg'])}"
+                )
+                data["rate"].append({"controller": ctl, "speed_deg_s": v, "exchange_hz": hz, **row})
+            md.append(f"| {actual_exchange_hz(hz):.1f} | {_fmt(bt)} | " + " | ".join(cells) + " |")
+    md.append(
+        "\nDECAFF-B latches its drum when the finger enters its 10 deg zone; between exchanges "
+        "the finger moves β′T, so where β′T exceeds the zone depth (eq. 5.5: left of the dotted "
+        "line in the figure) the finger can be past the surface before the latch: DECAFF-B "
+        "fails there by design. At 500 deg/s it also fails at high S for another reason: its "
+        "empty-zone drum waits α_max = 50 deg ahead and must swing back 40 deg in the time the "
+        "finger crosses the 10 deg zone (20 ms at 500 deg/s; the drum's slew limit of "
+        "1074 deg/s needs about 37 ms).\n"
+    )
+    md.append(f"\n![accuracy vs baud rate]({figures[1]})\n")
+    md.append(
+        f"\n**Baud rate** (reply delay = 2 bytes of wire time; grasp {speeds[0]:.0f} deg/s; "
+        "contact error / peak penetration / oscillation, deg)\n"
+    )
+    md.append("| baud | delay (ms) | S (Hz) | " + " | ".join(CONTROLLERS) + " |")
+    md.append("|---|---|---|" + "---|" * len(CONTROLLERS))
+    for baud in bauds:
+        for hz in sorted({29.0, max_exchange_hz(baud)}):
+            cells = []
+            for ctl in CONTROLLERS:
+                row = baud_rows.get((ctl, speeds[0], hz, reply_delay_s(baud), "byte"))
+                if row is None:
+                    cells.append("failed")
+                    continue
+                cells.append(
+                    f"{_fmt(row['contact_error_deg'])} / {_fmt(row['peak_penetration_deg'])} / "
+                    f"{_fmt(row['oscillation_deg'])}"
+                )
+                data["baud"].append(
+                    {
+                        "controller": ctl,
+                        "baud": baud,
+                        "exchange_hz": hz,
+                        "delay_ms": 1e3 * reply_delay_s(baud),
+                        **row,
+                    }
+                )
+            md.append(
+                f"| {baud} | {1e3 * reply_delay_s(baud):.3f} | {actual_exchange_hz(hz):.1f} | "
+                + " | ".join(cells)
+                + " |"
+            )
+    md.append(
+        "\n**The one-degree byte.** Normal wire (whole-degree β up, whole-degree α down) against "
+        "a hypothetical fine wire (the float β reaches the display, and DECAFF-A gets the float "
+        "β and α back; bytes, codec and force percent unchanged; see the module docstring), "
+        f"9600 baud, {len(fine_surfaces)} surfaces with fractional parts spread over 0..1. "
+        "err: mean absolute contact error (deg); signed: its mean; shift: mean absolute "
+        "difference between the first stops on the byte and the fine wire, the displacement "
+        "the rounding causes; target: mean absolute (drum target − surface) when the finger "
+        "stopped, in the controller's frame (DECAFF only).\n"
+    )
+    md.append(
+        "| controller | grasp (deg/s) | S (Hz) | byte: err / signed | fine: err / signed "
+        "| shift | target byte / fine |"
+    )
+    md.append("|---|---|---|---|---|---|---|")
+    for ctl in CONTROLLERS:
+        for v in speeds:
+            for hz in FINE_HZ:
+                pairs = fine_pairs.get((ctl, v, hz), [])
+                if not pairs:
+                    continue
+                eb = np.array([p[0]["contact_error_deg"] for p in pairs])
+                ef = np.array([p[1]["contact_error_deg"] for p in pairs])
+                shift = float(np.nanmean(np.abs(eb - ef)))
+                gb = float(np.nanmean([abs(p[0]["gamma_at_stop_deg"]) for p in pairs]))
+                gf = float(np.nanmean([abs(p[1]["gamma_at_stop_deg"]) for p in pairs]))
+                row = {
+                    "controller": ctl,
+                    "speed_deg_s": v,
+                    "exchange_hz": hz,
+                    "surfaces": len(pairs),
+                    "byte_error_deg": float(np.nanmean(np.abs(eb))),
+                    "fine_error_deg": float(np.nanmean(np.abs(ef))),
+                    "byte_signed_deg": float(np.nanmean(eb)),
+                    "fine_signed_deg": float(np.nanmean(ef)),
+                    "shift_deg": shift,
+                    "byte_target_deg": gb,
+                    "fine_target_deg": gf,
+                }
+                data["fine"].append(row)
+                target = f"{_fmt(gb)} / {_fmt(gf)}" if ctl != "traditional" else "–"
+                md.append(
+                    f"| {ctl} | {v:.0f} | {actual_exchange_hz(hz):.1f} | "
+                    f"{_fmt(row['byte_error_deg'])} / {row['byte_signed_deg']:+.2f} | "
+                    f"{_fmt(row['fine_error_deg'])} / {row['fine_signed_deg']:+.2f} | "
+                    f"{_fmt(shift)} | {target} |"
+                )
+    md.append(
+        "\nOn the normal wire DECAFF-A places its drum at round(s) exactly (whole β_sent + whole "
+        "α = round(s)), so its rounding error is s − round(s), at most 0.5 deg (mean 0.25 over "
+        "uniformly spread surfaces); the fine wire's target is the surface itself. The true "
+        "stop also carries the drum calibration (the scripted calibration interpolates a "
+        "20 deg table; the source reports ±2 deg) and the pad's compression, which neither "
+        "wire removes: compare err with the target column.\n"
+    )
+    elapsed = time.perf_counter() - t0
+    data["runs"] = len(allscenes)
+    data["computed"] = result.computed
+    data["cached"] = result.cached
+    data["seconds"] = elapsed
+    md.append(
+        f"\n_{len(allscenes)} lockstep runs ({result.computed} computed, {result.cached} from the "
+        f"cache, {len(result.failures)} failed) in {elapsed:.1f} s._\n"
+    )
+    return {
+        "title": "What accuracy costs in time",
+        "markdown": "\n".join(md),
+        "figures": figures,
+        "data": data,
+    }
