@@ -1,0 +1,329 @@
+"""Fault injection on the running system: each fault a test, real processes on real ptys.
+
+* vr-pc SIGKILLed in contact -> haptic-pc's watchdog puts it in the safe state;
+* vr-pc restarted on the same pty -> a new HELLO is acknowledged, exchanges resume;
+* socat killed -> both programs report link loss (exit codes of their --help);
+* invalid bytes (every value, then random ones) in each direction -> counted, ignored;
+* the foot switch released -> motor off in the same cycle;
+* malformed scene files and bad flags -> a clear message and a non-zero exit.
+
+Fault times are read from haptic-pc's own log (its time base), never from a
+wall clock: e.g. "vr-pc was killed after the log showed hold for 0.3 s".
+"""
+
+from __future__ import annotations
+
+import collections
+import json
+import math
+import random
+import signal
+import sys
+import time
+
+import pytest
+
+import protocol
+from protocol import StatusCode
+from shared.link import open_link
+
+pytestmark = pytest.mark.integration
+
+WATCHDOG_S = 0.25  # haptic-pc's default --watchdog
+RETRACT_S = 0.3  # and --retract
+GRASP_SOON = ("--operator", "grasp", "--operator-param", "start_s=0.3")
+
+
+def _start_vr(spawn, e2e, port, stats=None, name="vr", *extra):
+    vr = spawn(e2e.vr_args(port, stats, *e2e.RIGID, *extra), name=name)
+    vr.wait_for_line("READY", 20)
+    return vr
+
+
+def _holding(row) -> bool:
+    return row["mode"] == "hold" and row["motor_on"] == "1"
+
+
+def _no_traceback(*children) -> None:
+    for c in children:
+        assert "Traceback" not in c.stderr(), c.stderr()[-3000:]
+
+
+def test_vr_killed_in_contact_puts_haptic_in_safe_state_within_the_watchdog(
+    socat_pair, spawn, e2e, tmp_path
+) -> None:
+    a, b = socat_pair
+    log = tmp_path / "haptic.csv"
+    vr = _start_vr(spawn, e2e, a)
+    hp = spawn(e2e.haptic_args(b, log, 2.5, *GRASP_SOON), name="haptic")
+    hp.wait_for_line("READY", 30)
+    first = e2e.wait_for_row(log, _holding, 20, "the finger held at the surface")
+    e2e.wait_for_row(
+        log, lambda r: float(r["t_s"]) > float(first["t_s"]) + 0.3, 20, "0.3 s of contact"
+    )
+    vr.signal(signal.SIGKILL)
+    vr.wait(10)
+    t_kill = float(e2e.last_row(log)["t_s"])  # at or just after the kill, in log time
+    assert hp.wait(30) == 0  # the pty stays up (socat): silence, not link loss
+    _no_traceback(hp)
+    rows = e2e.read_rows(log)
+    t = rows.floats("t_s")
+    wd = rows.flags("watchdog")
+    k_kill = next(i for i, ti in enumerate(t) if ti >= t_kill)
+    assert rows.cols["mode"][k_kill] == "hold"  # it was in contact when vr-pc died
+    k_wd = wd.index(True)
+    assert k_wd > k_kill and all(wd[k_wd:])  # tripped after the kill and stayed tripped
+    # within the watchdog time: at most watchdog + one exchange period (the last
+    # answer may have come up to one period before the kill) after the kill
+    every = int(hp.wait_for_line("READY").split("exchange_every=")[1].split()[0])
+    period_s = every / 1000.0
+    reports_between = sum(1 for i in rows.report_rows() if k_kill <= i < k_wd)
+    assert reports_between <= math.ceil((WATCHDOG_S + period_s) / period_s) + 1
+    assert t[k_wd] - t_kill <= WATCHDOG_S + period_s + 0.01
+    # the safe state: mode safe from that very cycle; the drum retracted to beta + 50
+    assert all(m == "safe" for m in rows.cols["mode"][k_wd:])
+    beta, gamma = rows.floats("beta_deg"), rows.floats("gamma_deg")
+    assert gamma[k_wd] >= min(beta[k_wd] + 49.0, 179.0)
+    # ... by position control for --retract, then the motor off for good
+    for i in range(k_wd, len(rows)):
+        if t[i] >= t[k_wd] + RETRACT_S + 0.002:
+            assert rows.cols["motor_on"][i] == "0" and rows.cols["drive"][i] == "off"
+    assert t[-1] > t[k_wd] + RETRACT_S + 0.1  # (the run lasted long enough to see it)
+    err = hp.stderr()
+    assert "link watchdog: no valid byte" in err and "safe state" in err
+
+
+def test_vr_restarted_on_the_same_pty_handshakes_and_exchanges_resume(
+    socat_pair, spawn, e2e, tmp_path
+) -> None:
+    a, b = socat_pair
+    log = tmp_path / "haptic.csv"
+    stats2 = tmp_path / "vr2.json"
+    vr = _start_vr(spawn, e2e, a, None, "vr1")
+    taps = ("--operator", "tap", "--operator-param", "taps=20")  # contact twice a second
+    hp = spawn(e2e.haptic_args(b, log, 4.0, *taps), name="haptic")
+    hp.wait_for_line("READY", 30)
+    e2e.wait_for_row(log, _holding, 20, "contact")
+    vr.signal(signal.SIGKILL)
+    vr.wait(10)
+    e2e.wait_for_row(log, lambda r: r["watchdog"] == "1", 10, "the watchdog trip")
+    # the restarted peer's handshake: HELLO on the same pty, haptic-pc acknowledges
+    probe = open_link(a)
+    got = bytearray()
+    try:
+        deadline = time.monotonic() + 5.0
+        while StatusCode.HELLO_ACK not in got and time.monotonic() < deadline:
+            probe.send(int(StatusCode.HELLO))
+            got += probe.receive(0.05)
+    finally:
+        probe.close()
+    assert StatusCode.HELLO_ACK in got  # haptic-pc answered the new HELLO
+    t_restart = float(e2e.last_row(log)["t_s"])
+    vr2 = _start_vr(spawn, e2e, a, stats2, "vr2")
+    assert hp.wait(30) == 0
+    vr2.signal(signal.SIGTERM)
+    assert vr2.wait(10) == 0
+    _no_traceback(hp, vr2)
+    rows = e2e.read_rows(log)
+    t, wd, modes = rows.floats("t_s"), rows.flags("watchdog"), rows.cols["mode"]
+    after = [i for i, ti in enumerate(t) if ti > t_restart]
+    assert any(wd[i] for i in range(after[0])), "the watchdog tripped while vr-pc was gone"
+    assert not wd[-1]  # recovered ...
+    assert "hold" in [modes[i] for i in after if not wd[i]]  # ... re-armed, contact again
+    err = hp.stderr()
+    assert "link recovered" in err and err.count("armed: finger outside") >= 2
+    # the new vr-pc answered what it was sent after it opened the port
+    reports_after = sum(1 for i in rows.report_rows() if t[i] > t_restart)
+    betas2 = json.loads(stats2.read_text())["betas"]
+    assert 0 < betas2 <= reports_after
+    assert betas2 >= 0.5 * reports_after  # most of them (its start-up ate the rest)
+
+
+def test_socat_killed_both_sides_report_link_loss_and_haptic_is_safe(spawn, e2e, tmp_path) -> None:
+    a, b = str(tmp_path / "ttyA"), str(tmp_path / "ttyB")
+    socat = spawn(["bash", e2e.SOCAT_PAIR, a, b], name="socat")
+    socat.wait_for_line("PAIR ", 10)
+    log = tmp_path / "haptic.csv"
+    vr = _start_vr(spawn, e2e, a)
+    hp = spawn(e2e.haptic_args(b, log, 10.0, *GRASP_SOON), name="haptic")
+    hp.wait_for_line("READY", 30)
+    e2e.wait_for_row(log, _holding, 20, "contact")
+    socat.signal(signal.SIGKILL)  # socat and its wrapper script: the cable is cut
+    assert hp.wait(20) == 3  # haptic-pc --help: 3 = port unavailable or link lost
+    assert vr.wait(20) == 4  # vr-pc --help: 4 = the link went away while running
+    _no_traceback(hp, vr)
+    stats = e2e.stats_line(hp.lines)
+    assert stats["exit_code"] == 3 and stats["reason"].startswith("link lost")
+    assert "link lost" in hp.stderr() and "safe state: motor off" in hp.stderr()
+    assert "link lost" in vr.stderr()
+    rows = e2e.read_rows(log)
+    assert not rows.torn  # the log is complete up to the loss
+    assert rows.cols["mode"][-1] == "hold"  # it was holding the finger when the cable went
+
+
+@pytest.mark.parametrize("mode", ["invalid-only", "alpha-then-invalid"])
+def test_invalid_command_bytes_are_counted_and_never_move_the_actuator(
+    socat_pair, spawn, e2e, tmp_path, mode
+) -> None:
+    """A fake vr_pc (a real process) answers every beta with invalid command bytes:
+    every invalid value once, then random invalid ones. With ``alpha-then-invalid``
+    each burst follows a valid alpha = 50 ("nothing in range"), so haptic-pc arms."""
+    a, b = socat_pair
+    log = tmp_path / "haptic.csv"
+    peer = spawn([sys.executable, e2e.FAKE_PEER, "--port", a, "--mode", mode], name="peer")
+    peer.wait_for_line("READY", 20)
+    hp = spawn(e2e.haptic_args(b, log, 2.0, *GRASP_SOON), name="haptic")
+    assert hp.wait(40) == 0
+    assert peer.wait(20) == 0
+    _no_traceback(hp, peer)
+    sent = json.loads(peer.lines[-1])
+    assert sent["every_invalid_value_sent"] and sent["stop_received"]
+    stats = e2e.stats_line(hp.lines)
+    assert stats["invalid_bytes"] == sent["invalid_sent"] > 100  # every one counted
+    rows = e2e.read_rows(log)
+    modes = set(rows.cols["mode"])
+    assert "force" not in modes and "hold" not in modes
+    assert set(rows.cols["force_pct"]) == {""}
+    assert all(d == 0.0 for d in rows.floats("duty"))
+    assert "force" not in set(rows.cols["drive"])
+    if mode == "invalid-only":
+        # no valid command ever arrived: the safe start never passed, motor off throughout
+        assert modes == {"safe"} and set(rows.cols["cmd_byte"]) == {""}
+        assert set(rows.cols["motor_on"]) == {"0"} and set(rows.cols["drive"]) == {"off"}
+        assert set(rows.cols["watchdog"]) == {"0"}  # never armed, so never "lost"
+    else:
+        # only the valid byte is ever the latest command; free motion, position control
+        assert set(rows.cols["cmd_byte"]) <= {"", str(protocol.ALPHA_MAX_DEG)}
+        assert "free" in modes and set(rows.cols["watchdog"]) == {"0"}
+
+
+def _handshake(link) -> None:
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline:
+        link.send(int(StatusCode.HELLO))
+        if StatusCode.HELLO_ACK in link.receive(0.05):
+            return
+    raise AssertionError("vr-pc did not acknowledge HELLO")
+
+
+def _drain(link, quiet_s: float = 0.3) -> bytes:
+    """Everything that arrives until the link has been quiet for ``quiet_s``."""
+    out = bytearray()
+    while True:
+        chunk = link.receive(quiet_s)
+        if not chunk:
+            return bytes(out)
+        out += chunk
+
+
+def test_invalid_report_bytes_are_counted_and_get_no_reply(socat_pair, spawn, e2e, tmp_path):
+    """A fake haptic_pc (this test, on the pty) sends vr-pc every invalid report value,
+    then a seeded random stream of all 256 values; invalid ones are counted and
+    never answered, every beta gets exactly one reply and every HELLO its ACK."""
+    a, b = socat_pair
+    stats = tmp_path / "vr.json"
+    vr = _start_vr(spawn, e2e, a, stats)
+    invalid = [x for x in range(256) if isinstance(protocol.decode_report(x), protocol.Invalid)]
+    assert len(invalid) == 256 - 181 - 8  # 181 betas, 8 report-direction status codes
+    link = open_link(b)
+    try:
+        _handshake(link)
+        _drain(link)
+        for x in invalid:
+            link.send(x)
+        assert _drain(link) == b""  # no reply to any of them
+        link.send(30)  # a valid beta is answered (alpha = 60 - 30), so vr-pc is alive
+        assert _drain(link) == bytes([30])
+        rng = random.Random(6)
+        stream = [rng.randrange(256) for _ in range(3000)]
+        kinds = collections.Counter(type(protocol.decode_report(x)).__name__ for x in stream)
+        hellos = stream.count(StatusCode.HELLO)
+        for x in stream:
+            link.send(x)
+        replies = _drain(link, 0.5)
+    finally:
+        link.close()
+    vr.signal(signal.SIGTERM)
+    assert vr.wait(10) == 0
+    _no_traceback(vr)
+    doc = json.loads(stats.read_text())
+    random_invalid = collections.Counter(x for x in stream if x in invalid)
+    assert doc["invalid"] == len(invalid) + kinds["Invalid"]
+    want = collections.Counter(invalid) + random_invalid
+    assert {int(k): v for k, v in doc["invalid_by_byte"].items()} == dict(want)
+    assert doc["betas"] == 1 + kinds["FingerAngle"]
+    # one reply per beta and one HELLO_ACK per HELLO; nothing for the invalid bytes
+    assert len(replies) == kinds["FingerAngle"] + hellos
+    assert replies.count(StatusCode.HELLO_ACK) == hellos
+
+
+def test_foot_switch_released_turns_the_motor_off_in_the_same_cycle(
+    socat_pair, spawn, e2e, tmp_path
+) -> None:
+    a, b = socat_pair
+    log = tmp_path / "haptic.csv"
+    vr = _start_vr(spawn, e2e, a)
+    hp = spawn(e2e.haptic_args(b, log, 2.0, *GRASP_SOON, "--foot-switch", "1.5:up"), name="haptic")
+    assert hp.wait(40) == 0
+    vr.signal(signal.SIGTERM)
+    assert vr.wait(10) == 0
+    _no_traceback(hp, vr)
+    rows = e2e.read_rows(log)
+    foot = rows.flags("foot_switch")
+    k = foot.index(False)
+    assert rows.floats("t_s")[k] >= 1.5 and all(not f for f in foot[k:])
+    assert rows.cols["mode"][k - 1] == "hold" and rows.cols["motor_on"][k - 1] == "1"
+    # off in the very cycle the pedal reads released, and it stays off
+    assert set(rows.cols["motor_on"][k:]) == {"0"}
+    assert set(rows.cols["drive"][k:]) == {"off"} and set(rows.cols["mode"][k:]) == {"safe"}
+    assert "motor off: foot switch released" in hp.stderr()
+
+
+MALFORMED_TOML = "[world\ninitial_deg = 20\n"
+BAD_VALUE_TOML = '[surface]\nposition_deg = "sixty"\n'
+
+
+@pytest.mark.parametrize(
+    ("program", "argv", "codes", "message"),
+    [
+        ("haptic", ["--scene", "{malformed}"], {2, 5}, "not valid TOML"),
+        ("haptic", ["--scene", "{bad_value}"], {2, 5}, "unknown table"),
+        ("haptic", ["--scene", "{missing}"], {2, 5}, "missing.toml"),
+        ("haptic", ["--rate", "-3"], {2}, "argument --rate"),
+        ("haptic", ["--exchange-hz", "11", "--exchange-every", "10"], {2}, "not allowed with"),
+        ("haptic", ["--foot-switch", "1.0:sideways"], {2}, "foot switch event"),
+        ("haptic", ["--controller", "magic"], {2}, "invalid choice"),
+        ("haptic", ["--operator-param", "speed"], {2}, "KEY=VALUE"),
+        ("vr", ["--scene", "{malformed}"], {2}, "not valid TOML"),
+        ("vr", ["--scene", "{bad_value}"], {2}, "must be a number"),
+        ("vr", ["--surface", "200"], {2}, "0..180"),
+        ("vr", ["--stiffness", "stiff"], {2}, "is not a number"),
+        ("vr", ["--no-window", "--screenshot", "x.png"], {2}, "needs a window"),
+        ("vr", ["--fps", "0"], {2}, "positive"),
+    ],
+)
+def test_bad_scene_files_and_flags_give_a_clear_error_and_nonzero_exit(
+    spawn, e2e, tmp_path, program, argv, codes, message
+) -> None:
+    (tmp_path / "malformed.toml").write_text(MALFORMED_TOML)
+    (tmp_path / "bad_value.toml").write_text(BAD_VALUE_TOML)
+    names = {
+        "malformed": str(tmp_path / "malformed.toml"),
+        "bad_value": str(tmp_path / "bad_value.toml"),
+        "missing": str(tmp_path / "missing.toml"),
+    }
+    argv = [x.format(**names) for x in argv]
+    port = str(tmp_path / "no-such-port")  # never reached: the error comes first
+    if program == "haptic":
+        args = [e2e.HAPTIC, "--port", port, "--no-keys", "--seconds", "1", *argv]
+    else:
+        args = [e2e.VR, "--port", port, *argv]
+        if "--no-window" not in argv:
+            args.append("--no-window")
+    child = spawn(args, name=program)
+    rc = child.wait(30)
+    err = child.stderr()
+    assert rc in codes, err
+    assert message in err
+    assert "Traceback" not in err
+    assert not [ln for ln in child.lines if ln.startswith("READY")]  # never got going
