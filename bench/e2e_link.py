@@ -132,14 +132,25 @@ def latencies_ms(log: Path) -> list[tuple[float, float]]:
         prev = b
         if not timeable:
             continue
-        want = SURFACE_DEG - b
+        want = _answer(b)
         if cmd[i] == want:
             continue  # an earlier answer already says the same
+        # Answers arrive in order, but two can arrive in one poll and the log keeps
+        # only the latest: so the first cycle whose new command byte answers this
+        # report *or a later one* is the cycle this report's answer was received.
+        pending = {want}
         for k in range(i + 1, len(t)):
-            if cmd[k] == want:
+            if cmd[k] != cmd[k - 1] and cmd[k] in pending:
                 out.append((t[i], 1e3 * (t[k] - t[i])))
                 break
+            if rep[k] is not None:
+                pending.add(_answer(rep[k]))
     return out
+
+
+def _answer(beta: int) -> int:
+    """vr-pc's reply to ``beta`` in this benchmark's scene (alpha, capped at 50)."""
+    return min(SURFACE_DEG - beta, 50)
 
 
 def one_run(pace: bool, every: int, seconds: float) -> dict:
