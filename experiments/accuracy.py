@@ -110,7 +110,7 @@ __all__ = [
     "reply_delay_s",
 ]
 
-VERSION = "1"
+VERSION = "2"
 
 #: Exchange rates of the S sweep (Hz, before rounding to whole loop cycles).
 EXCHANGE_HZ = (5.0, 8.0, 11.0, 15.0, 20.0, 29.0, 40.0, 60.0, 100.0, 150.0, 200.0, 333.0)
@@ -425,10 +425,24 @@ def accuracy_point(scene: Mapping[str, Any]) -> dict[str, Any]:
         "gamma_at_stop_deg": float(res.gamma_deg[j]) - s if j >= 0 else math.nan,
         "peak_penetration_deg": float(max(0.0, true.max() - s)),
         "oscillation_deg": float(np.ptp(true[sel])),
+        "rest_error_deg": float(np.mean(true[sel])) - s,
         "osc_reports_deg": res.oscillation_last_reports_deg(10),
         "beta_dot_T_deg": speed * period,
         "ended_early": res.ended_early,
     }
+
+
+def _single_threaded_blas() -> None:
+    """One BLAS thread in the sweep's worker processes (they inherit the environment).
+
+    The simulation's tiny matrices are several times slower with a BLAS
+    thread pool fighting the other worker for 2 cores (measured: the full
+    grid took 3.7 min instead of 30 s). ``setdefault``: a caller's choice wins.
+    """
+    import os
+
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
 
 
 # -- the grids -----------------------------------------------------------------------
@@ -493,7 +507,7 @@ def _mean_rows(scenes: list[dict], values: list[dict], keys: tuple[str, ...]) ->
     return out
 
 
-_KEYS = ("peak_penetration_deg", "oscillation_deg", "osc_reports_deg")
+_KEYS = ("peak_penetration_deg", "oscillation_deg", "osc_reports_deg", "rest_error_deg")
 
 
 def _fmt(x: float) -> str:
@@ -572,6 +586,7 @@ def build(out_dir: Path, *, quick: bool = False, sweep_options: Any = None) -> d
     """Run the sweeps, write the figures into ``out_dir``, return the section."""
     from experiments.sweep import sweep
 
+    _single_threaded_blas()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -658,6 +673,20 @@ def build(out_dir: Path, *, quick: bool = False, sweep_options: Any = None) -> d
         "empty-zone drum waits α_max = 50 deg ahead and must swing back 40 deg in the time the "
         "finger crosses the 10 deg zone (20 ms at 500 deg/s; the drum's slew limit of "
         "1074 deg/s needs about 37 ms).\n"
+    )
+    md.append(
+        "\nDECAFF-A's contact error does not depend on S (the drum is placed α* = 30 deg ahead "
+        "of contact, long before the finger arrives); what remains is the drum calibration "
+        "(signed, about −0.7 to −0.9 deg: the drum sits short of the surface) and the pad. Its "
+        "oscillation at low S is not a wall instability but the soft-surface hand-over firing "
+        "on a rigid surface: pressing on the drum, the display sees less than 1 deg of "
+        "penetration, K x < F_max, so it sends 0 < F < 100 and the controller switches to PWM "
+        "force control (eqs. 3.6, 3.8); that force (4–7 N) exceeds the hand's 2.8 N press, "
+        "pushes the finger out, the latch comes back on the next alpha, and the cycle "
+        "repeats once per few exchange periods. DECAFF-B's later penetration (peak "
+        "penetration above its contact error, and a finger resting inside the surface: "
+        "``rest_error_deg`` in the data) comes from the same hand-over: the rebound re-enters "
+        "the zone fast and the half-sample correction latches at the rebound's speed.\n"
     )
     md.append(f"\n![accuracy vs baud rate]({figures[1]})\n")
     md.append(

@@ -31,11 +31,14 @@ The classifier (documented, per cell)
 -------------------------------------
 
 1. **Linear run** — ``one_sided = saturate = False``: the thimble starts
-   1 µm past the surface at rest; the deviation norm
-   ``sqrt(x_k^2 + (v_k T)^2 + x_{k-1}^2)`` is sampled for up to 300 samples
-   (stopping early past 1e60 x or below 1e-8 x the start) and its growth per
-   sample is the exponential of the least-squares slope of its log over the
-   later two thirds. Growth < 1: **stable** (decays).
+   1 µm past the surface moving at 0.1 mm/s (exciting every mode); the
+   deviation norm ``sqrt(x_k^2 + (v_k T)^2 + x_{k-1}^2)`` is sampled for up
+   to 3000 samples (stopping early past 1e60 x or below 1e-8 x the start)
+   and its growth per sample is the exponential of the least-squares slope
+   of its log over the last third. Growth < 1: **stable** (decays). (With
+   300 samples, cells just past the boundary — rho = 1.013 at 1 kHz,
+   B = 50 — still looked stable: a slowly decaying mode hid the slowly
+   growing one.)
 2. Otherwise a **saturated run** — the real traditional wall, one-sided and
    clipped at F_max = 10 N, the hand pressing 2 N: 600 samples. If the
    motion stays finite and within 1 m of the surface and its amplitude
@@ -82,17 +85,18 @@ PLANT = {
 }
 SURFACE_DEG = 60.0
 
-STIFFNESS = tuple(float(k) for k in np.logspace(1, 5, 9))
-DAMPING = (0.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0)
+STIFFNESS = tuple(float(k) for k in np.logspace(1, 5, 17))
+DAMPING = (0.0, 1.0, 2.0, 3.0, 5.0, 7.0, 10.0, 20.0, 30.0, 40.0, 50.0, 100.0, 300.0, 1000.0)
 RATES = (11.0, 29.0, 100.0, 1000.0)
 
 QUICK_STIFFNESS = (100.0, 7142.0, 1e5)
 QUICK_DAMPING = (0.0, 20.0, 100.0, 650.0)
 QUICK_RATES = (29.0, 1000.0)
 
-LINEAR_SAMPLES = 300
+LINEAR_SAMPLES = 3000
 SATURATED_SAMPLES = 600
 X0_M = 1e-6
+V0_M_PER_S = 1e-4
 
 
 def colgate_b_max(k: float, rate_hz: float, b: float = PLANT["damping_n_s_per_m"]) -> float:
@@ -181,7 +185,8 @@ def _world(k: float, bw: float, rate: float, *, linear: bool, press: bool) -> tu
     )
     world = World(params, intent=lambda _t: (bone_m, 0.0))
     s = world.s
-    world.set_state((bone_m, 0.0, xs + (X0_M if linear else 0.0), 0.0, s[4], s[5]))
+    x0, v0 = (X0_M, V0_M_PER_S) if linear else (0.0, 0.0)
+    world.set_state((bone_m, 0.0, xs + x0, v0, s[4], s[5]))
     return world, xs
 
 
@@ -204,7 +209,7 @@ def linear_growth(k: float, bw: float, rate: float, samples: int = LINEAR_SAMPLE
             break
     if len(logs) < 6:
         return math.inf if logs and logs[-1] > 0 else 0.0
-    tail = np.asarray(logs[len(logs) // 3 :])
+    tail = np.asarray(logs[(2 * len(logs)) // 3 :])
     return float(math.exp(np.polyfit(np.arange(tail.size), tail, 1)[0]))
 
 
@@ -351,8 +356,10 @@ def boundary_b(k: float, rate: float, b_hi: float = 1e4) -> float:
 
 def build(out_dir: Path, *, quick: bool = False, sweep_options: Any = None) -> dict[str, Any]:
     """Classify the grid, draw the map into ``out_dir``, return the section."""
+    from experiments.accuracy import _single_threaded_blas
     from experiments.sweep import sweep
 
+    _single_threaded_blas()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -383,6 +390,12 @@ def build(out_dir: Path, *, quick: bool = False, sweep_options: Any = None) -> d
             **{cls: sum(c["class"] == cls for c in rc) for cls in _MARK},
         }
     b_at_7142 = {str(r): boundary_b(7142.0, r) for r in rates}
+    source_cells = [
+        stability_point({"K": k, "B": b, "rate_hz": r})
+        for r, (b_lo, b_hi) in ((11.0, (6.5, 650.0)), (29.0, (2.46, 246.0)))
+        for k in (71.42, 7142.0)
+        for b in (b_lo, b_hi)
+    ]
     elapsed = time.perf_counter() - t0
     md = [
         "Traditional sampled wall F = K x + B x′ (backward-difference x′, zero-order hold, no "
@@ -410,6 +423,23 @@ def build(out_dir: Path, *, quick: bool = False, sweep_options: Any = None) -> d
             f"| {r:g} | {100 * br['agreement']:.1f}% | {br['stable']} | {br['limit cycle']} | "
             f"{br['unstable']} | {b_at_7142[str(r)]:.3g} | {colgate_b_max(7142.0, r):.3g} |"
         )
+    md.append(
+        "\n**The source's factorial cells** (Table 4.1's K, B, S levels; limit-cycle "
+        "amplitude = max − min of the thimble over the last third of the saturated run with the "
+        "2 N press):\n"
+    )
+    md.append(
+        "| K (N/m) | B (N·s/m) | S (Hz) | ρ (oracle) | simulated growth | class | amplitude (deg) |"
+    )
+    md.append("|---|---|---|---|---|---|---|")
+    r_m = PLANT["radius_m"]
+    for c in source_cells:
+        amp = c.get("amp_late_m")
+        amp_deg = "–" if amp is None else f"{math.degrees(amp / r_m):.2f}"
+        md.append(
+            f"| {c['K']:g} | {c['B']:g} | {c['rate_hz']:g} | {c['rho']:.3g} | {c['growth']:.3g} | "
+            f"{c['class']} | {amp_deg} |"
+        )
     rho650 = oracle_spectral_radius(7142.0, 650.0, 1000.0)
     md.append(
         f"\nAt 1 kHz and K = 7142 N/m the oracle's boundary is B = {boundary_b(7142.0, 1000.0):.1f}"
@@ -430,6 +460,15 @@ def build(out_dir: Path, *, quick: bool = False, sweep_options: Any = None) -> d
         "passive_stable": passive_stable,
         "oracle_boundary_B_at_K7142": b_at_7142,
         "rho_1kHz_K7142_B650": rho650,
+        "source_cells": [
+            {
+                **{k: c[k] for k in ("K", "B", "rate_hz", "class", "growth", "rho")},
+                "amplitude_deg": (
+                    math.degrees(c["amp_late_m"] / r_m) if "amp_late_m" in c else None
+                ),
+            }
+            for c in source_cells
+        ],
         "failures": len(result.failures),
         "seconds": elapsed,
         "grid": [
