@@ -672,7 +672,9 @@ def build(out_dir: Path, *, quick: bool = False, sweep_options: Any = None) -> d
         "fails there by design. At 500 deg/s it also fails at high S for another reason: its "
         "empty-zone drum waits α_max = 50 deg ahead and must swing back 40 deg in the time the "
         "finger crosses the 10 deg zone (20 ms at 500 deg/s; the drum's slew limit of "
-        "1074 deg/s needs about 37 ms).\n"
+        "1074 deg/s alone needs about 37 ms, and a faster slew does not rescue it: with 3 or "
+        "5 m/s the 60 Hz servo still arrives late, errors 5–12 deg, measured). At 150 deg/s "
+        "DECAFF-B works once β′T is below the zone.\n"
     )
     md.append(
         "\nDECAFF-A's contact error does not depend on S (the drum is placed α* = 30 deg ahead "
@@ -688,6 +690,43 @@ def build(out_dir: Path, *, quick: bool = False, sweep_options: Any = None) -> d
         "``rest_error_deg`` in the data) comes from the same hand-over: the rebound re-enters "
         "the zone fast and the half-sample correction latches at the rebound's speed.\n"
     )
+    # beside the source (its means span both K levels, both S and 12 people; ours: the rigid
+    # surface only, S = 11 and 29 Hz, both grasp speeds; the source's oscillation measure)
+    side = {}
+    for ctl in CONTROLLERS:
+        rows = [rate.get((ctl, v, hz, d9600, "byte")) for v in speeds for hz in (11.0, 29.0)]
+        rows = [r for r in rows if r]
+        if rows:
+            side[ctl] = {
+                "contact_error_deg": float(np.mean([r["contact_error_deg"] for r in rows])),
+                "osc_reports_deg": float(np.mean([r["osc_reports_deg"] for r in rows])),
+            }
+    data["beside_source"] = {
+        "source": {
+            "traditional": {"contact_error_deg": 7.26, "osc_reports_deg": 8.34},
+            "decaff": {"contact_error_deg": 4.51, "osc_reports_deg": 1.85},
+        },
+        "ours": side,
+    }
+    if side:
+        md.append(
+            "\n**Beside the source** (its means are over both K levels, both S and 12 "
+            "people judging the edge; ours: this rigid surface, S = 11 and 29 Hz, the grasp "
+            "speeds above, the source's oscillation measure — max − min of the last 10 betas "
+            "sent):\n"
+        )
+        md.append("| | source | " + " | ".join(f"ours, {c}" for c in side) + " |")
+        md.append("|---|---|" + "---|" * len(side))
+        md.append(
+            "| contact error (deg) | 7.26 trad. / 4.51 DECAFF | "
+            + " | ".join(_fmt(v["contact_error_deg"]) for v in side.values())
+            + " |"
+        )
+        md.append(
+            "| oscillation (deg) | 8.34 trad. / 1.85 DECAFF | "
+            + " | ".join(_fmt(v["osc_reports_deg"]) for v in side.values())
+            + " |"
+        )
     md.append(f"\n![accuracy vs baud rate]({figures[1]})\n")
     md.append(
         f"\n**Baud rate** (reply delay = 2 bytes of wire time; grasp {speeds[0]:.0f} deg/s; "
