@@ -101,7 +101,7 @@ def test_vr_restarted_on_the_same_pty_handshakes_and_exchanges_resume(
     stats2 = tmp_path / "vr2.json"
     vr = _start_vr(spawn, e2e, a, None, "vr1")
     taps = ("--operator", "tap", "--operator-param", "taps=20")  # contact twice a second
-    hp = spawn(e2e.haptic_args(b, log, 4.0, *taps), name="haptic")
+    hp = spawn(e2e.haptic_args(b, log, 5.0, *taps), name="haptic")
     hp.wait_for_line("READY", 30)
     e2e.wait_for_row(log, _holding, 20, "contact")
     vr.signal(signal.SIGKILL)
@@ -120,6 +120,7 @@ def test_vr_restarted_on_the_same_pty_handshakes_and_exchanges_resume(
     assert StatusCode.HELLO_ACK in got  # haptic-pc answered the new HELLO
     t_restart = float(e2e.last_row(log)["t_s"])
     vr2 = _start_vr(spawn, e2e, a, stats2, "vr2")
+    t_ready = float(e2e.last_row(log)["t_s"])  # vr2 answers from here on (log time)
     assert hp.wait(30) == 0
     vr2.signal(signal.SIGTERM)
     assert vr2.wait(10) == 0
@@ -133,10 +134,13 @@ def test_vr_restarted_on_the_same_pty_handshakes_and_exchanges_resume(
     err = hp.stderr()
     assert "link recovered" in err and err.count("armed: finger outside") >= 2
     # the new vr-pc answered what it was sent after it opened the port
+    # the new vr-pc answered every report sent once it was up (one may be in flight
+    # as its READY line is read), and none from before it opened the port
     reports_after = sum(1 for i in rows.report_rows() if t[i] > t_restart)
+    reports_ready = sum(1 for i in rows.report_rows() if t[i] > t_ready)
     betas2 = json.loads(stats2.read_text())["betas"]
-    assert 0 < betas2 <= reports_after
-    assert betas2 >= 0.5 * reports_after  # most of them (its start-up ate the rest)
+    assert reports_ready > 20
+    assert reports_ready - 1 <= betas2 <= reports_after
 
 
 def test_socat_killed_both_sides_report_link_loss_and_haptic_is_safe(spawn, e2e, tmp_path) -> None:
@@ -170,9 +174,13 @@ def test_invalid_command_bytes_are_counted_and_never_move_the_actuator(
     each burst follows a valid alpha = 50 ("nothing in range"), so haptic-pc arms."""
     a, b = socat_pair
     log = tmp_path / "haptic.csv"
-    peer = spawn([sys.executable, e2e.FAKE_PEER, "--port", a, "--mode", mode], name="peer")
+    peer = spawn(
+        [sys.executable, e2e.FAKE_PEER, "--port", a, "--mode", mode, "--burst", "16"], name="peer"
+    )
     peer.wait_for_line("READY", 20)
-    hp = spawn(e2e.haptic_args(b, log, 2.0, *GRASP_SOON), name="haptic")
+    # an exchange every 100 cycles: the last burst arrives 100 ms before the run ends,
+    # so every byte the peer sent is read (and counted) by haptic-pc
+    hp = spawn(e2e.haptic_args(b, log, 2.0, *GRASP_SOON, "--exchange-every", "100"), name="haptic")
     assert hp.wait(40) == 0
     assert peer.wait(20) == 0
     _no_traceback(hp, peer)
