@@ -72,9 +72,11 @@ and the codec, but lets the floats that were rounded travel beside them:
   traditional law see the usual codes) and queues, per reply, the float
   ``(beta, alpha)`` it used;
 * :class:`FineDecaffA` is DECAFF-A taking the float ``alpha`` and the float
-  ``beta`` the display saw from that queue instead of the whole degrees
-  (DECAFF-B and traditional do not use alpha's value: for them the fine wire
-  is the float beta at the display).
+  ``beta`` the display saw from that queue instead of the whole degrees;
+  :class:`FineDecaffB` is DECAFF-B latching ``gamma* = beta_sent + alpha* -
+  beta' T / 2`` from the float ``beta_sent`` (it never uses alpha's value);
+  the traditional law uses neither: for it the fine wire is the float beta
+  at the display (force and velocity from the exact penetration).
 
 Replies and queue entries stay in step because the display answers every
 beta report exactly once and never answers a mode report.
@@ -104,13 +106,14 @@ __all__ = [
     "EXCHANGE_HZ",
     "FineContactModel",
     "FineDecaffA",
+    "FineDecaffB",
     "accuracy_point",
     "build",
     "max_exchange_hz",
     "reply_delay_s",
 ]
 
-VERSION = "2"
+VERSION = "3"
 
 #: Exchange rates of the S sweep (Hz, before rounding to whole loop cycles).
 EXCHANGE_HZ = (5.0, 8.0, 11.0, 15.0, 20.0, 29.0, 40.0, 60.0, 100.0, 150.0, 200.0, 333.0)
@@ -288,6 +291,31 @@ def FineDecaffA(fine: collections.deque, **kw: Any) -> Any:  # noqa: N802 - a fa
     return _fine_decaff_a_class()(fine, **kw)
 
 
+@functools.cache
+def _fine_decaff_b_class() -> type:
+    from haptic_pc.controllers import DecaffB
+
+    class _FineB(DecaffB):
+        """DECAFF-B latching from the float beta the fine display saw (not the byte's)."""
+
+        def __init__(self, fine: collections.deque, **kw: Any) -> None:
+            super().__init__(**kw)
+            self.fine = fine
+
+        def on_command(self, msg: Any, ctx: Any) -> None:
+            if self.fine:
+                beta, _alpha = self.fine.popleft()
+                ctx = dataclasses.replace(ctx, beta_sent_deg=beta)
+            super().on_command(msg, ctx)
+
+    return _FineB
+
+
+def FineDecaffB(fine: collections.deque, **kw: Any) -> Any:  # noqa: N802 - a factory
+    """DECAFF-B whose latch uses the float beta from ``fine`` (a FineContactModel's queue)."""
+    return _fine_decaff_b_class()(fine, **kw)
+
+
 def calibration_point(scene: Mapping[str, Any]) -> dict:
     """The scripted calibration every run uses, as a dict (swept so it is disk-cached).
 
@@ -348,7 +376,12 @@ def _run_fine(
         )
 
     fine_queue: collections.deque = collections.deque()
-    ctl = FineDecaffA(fine_queue) if controller == "decaff-a" else ctl_probe
+    if controller == "decaff-a":
+        ctl = FineDecaffA(fine_queue)
+    elif controller == "decaff-b":
+        ctl = FineDecaffB(fine_queue)
+    else:
+        ctl = ctl_probe
     tap = _BetaTap(core_for(ctl))
     model = FineContactModel(surface, params, tap)
     model.fine = fine_queue
@@ -762,8 +795,9 @@ def build(out_dir: Path, *, quick: bool = False, sweep_options: Any = None) -> d
             )
     md.append(
         "\n**The one-degree byte.** Normal wire (whole-degree β up, whole-degree α down) against "
-        "a hypothetical fine wire (the float β reaches the display, and DECAFF-A gets the float "
-        "β and α back; bytes, codec and force percent unchanged; see the module docstring), "
+        "a hypothetical fine wire (the float β reaches the display, DECAFF-A gets the float "
+        "β and α back and DECAFF-B latches from the float β; bytes, codec and force percent "
+        "unchanged; see the module docstring), "
         f"9600 baud, {len(fine_surfaces)} surfaces with fractional parts spread over 0..1. "
         "err: mean absolute contact error (deg); signed: its mean; shift: mean absolute "
         "difference between the first stops on the byte and the fine wire, the displacement "
