@@ -421,6 +421,9 @@ def _run(args: argparse.Namespace, err: TextIO) -> int:
         device = open_device(args.device, **options)
     except DeviceError as exc:
         _say(f"error: {exc}", err)
+        # a bad scene file, operator parameter or log path is a configuration error
+        if isinstance(exc.__cause__, (ValueError, TypeError, OSError)):
+            return EXIT_USAGE
         return EXIT_DEVICE if args.device in ("simulated", "replay") else EXIT_USAGE
 
     with device:

@@ -294,9 +294,9 @@ BAD_VALUE_TOML = '[surface]\nposition_deg = "sixty"\n'
 @pytest.mark.parametrize(
     ("program", "argv", "codes", "message"),
     [
-        ("haptic", ["--scene", "{malformed}"], {2, 5}, "not valid TOML"),
-        ("haptic", ["--scene", "{bad_value}"], {2, 5}, "unknown table"),
-        ("haptic", ["--scene", "{missing}"], {2, 5}, "missing.toml"),
+        ("haptic", ["--scene", "{malformed}"], {2}, "not valid TOML"),
+        ("haptic", ["--scene", "{bad_value}"], {2}, "unknown table"),
+        ("haptic", ["--scene", "{missing}"], {2}, "missing.toml"),
         ("haptic", ["--rate", "-3"], {2}, "argument --rate"),
         ("haptic", ["--exchange-hz", "11", "--exchange-every", "10"], {2}, "not allowed with"),
         ("haptic", ["--foot-switch", "1.0:sideways"], {2}, "foot switch event"),
