@@ -186,9 +186,7 @@ class _BetaTap:
 
 @functools.cache
 def _fine_model_class() -> type:
-    import protocol
-    from protocol import Status, StatusCode
-    from vr_pc.contact_model import ContactModel, ContactState
+    from vr_pc.contact_model import ContactModel
 
     class _Fine(ContactModel):
         """vr_pc's contact model fed the float beta of a :class:`_BetaTap`."""
@@ -203,43 +201,8 @@ def _fine_model_class() -> type:
             b = float(self.tap.beta_deg)
             if not math.isfinite(b):
                 b = float(beta_deg)
-            p, s = self.params, self.surface
-            r = p.fingertip_length_m
-            if self._ref is None:
-                self._ref, self._velocity = (b, t_s), 0.0
-            elif t_s - self._ref[1] > 0:
-                self._velocity = r * math.radians(b - self._ref[0]) / (t_s - self._ref[1])
-                self._ref = (b, t_s)
-            v = self._velocity
-            alpha = min(s.position_deg - b, float(p.alpha_max_deg))
-            pen_deg = max(0.0, b - s.position_deg)
-            pen_m = r * math.radians(pen_deg)
-            spring = s.stiffness_n_per_m * pen_m if pen_deg > 0 else 0.0
-            damper = s.damping_n_s_per_m * v if pen_deg > 0 else 0.0
-            raw = spring + damper
-            force = min(max(raw, 0.0), p.f_max_n)
-            percent = 100.0 * force / p.f_max_n
-            command = protocol.command_for_contact(alpha, percent)
-            if p.coding == "decaff-b" and isinstance(command, protocol.PreContact):
-                occupied = s.position_deg - b <= p.zone_depth_deg
-                command = Status(StatusCode.ZONE_OCCUPIED if occupied else StatusCode.ZONE_EMPTY)
-            self.fine.append((b, max(alpha, 0.0)))
-            state = ContactState(
-                beta_deg=int(beta_deg),
-                t_s=t_s,
-                alpha_deg=alpha,
-                penetration_deg=pen_deg,
-                penetration_m=pen_m,
-                velocity_m_per_s=v,
-                spring_force_n=spring,
-                damping_force_n=damper,
-                force_n=force,
-                force_percent=percent,
-                saturated=raw > p.f_max_n,
-                command=command,
-                reply_byte=protocol.encode_command(command),
-            )
-            self.last = state
+            state = self._compute(b, float(t_s))
+            self.fine.append((b, max(state.alpha_deg, 0.0)))
             return state
 
     return _Fine

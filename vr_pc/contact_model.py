@@ -247,6 +247,15 @@ class ContactModel:
         t = float(t_s)
         if not math.isfinite(t):
             raise ValueError(f"t_s must be finite, got {t_s!r}")
+        return self._compute(beta_deg, t)
+
+    def _compute(self, beta_deg: float, t: float) -> ContactState:
+        """The model itself, for a validated angle (deg) and time (s).
+
+        Works on any real angle: the wire only ever gives whole degrees, but
+        an experiment may feed a finer one to measure what the byte's
+        resolution costs (:mod:`experiments.accuracy`).
+        """
         p, s = self.params, self.surface
         v = self._estimate_velocity(beta_deg, t)
 
