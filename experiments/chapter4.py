@@ -67,6 +67,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from simulation.operator import OperatorScript
+
 from .stats import effect_names, effects
 
 __all__ = [
@@ -133,11 +135,13 @@ def make_subjects(n: int = 12, seed: int = 4) -> list[SimSubject]:
     return out
 
 
-class EdgeFindingOperator:
+class EdgeFindingOperator(OperatorScript):
     """The subject's closed-loop intent: flex until contact is felt, then stop.
 
     It reads the force the device applies to the fingertip from the world on
-    each operator tick (``world`` is set after the world is built).
+    each operator tick (``world`` is set after the world is built). The
+    fingertip-metre intent for the world comes from
+    :meth:`simulation.operator.OperatorScript.intent_m`.
     """
 
     start_deg = 10.0
@@ -208,15 +212,6 @@ class EdgeFindingOperator:
                 self._hold_deg = float(self.perceived_deg) + extra
             return self._hold_deg, 0.0
         return self._path(t_s)
-
-    def intent_m(self, radius_m: float):
-        k = radius_m * math.pi / 180.0
-
-        def intent(t_s: float) -> tuple[float, float]:
-            a, r = self.intent_deg(t_s)
-            return a * k, r * k
-
-        return intent
 
 
 def _world_params(subject: SimSubject, drum: str, surface_deg: float):
