@@ -2,7 +2,7 @@
 
 Rules of this module: it builds the scene's :class:`SimulatedDevice`, runs it
 for the scene's duration in lockstep (one cycle per ``1 / record_rate_hz``),
-and measures what the source measures. It never reads ``../shared``.
+and measures what the source measures. It reads nothing outside the repository.
 
 **The controller hook.** A scene names its controller (``scene.controller``).
 ``"none"`` runs the world as it is (a fixed drum, a drum held at

@@ -10,7 +10,7 @@
   starting them again; every process has ended when the fixture returns, so
   the suite's leftover-process check still holds per test.
 
-Nothing here reads ``../shared``; everything runs from the repository.
+Nothing here reads anything outside the repository.
 """
 
 from __future__ import annotations
