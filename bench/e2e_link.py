@@ -37,7 +37,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import math
 import os
 import shutil
 import signal
@@ -47,6 +46,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from shared.latency import percentile
 
 REPO = Path(__file__).resolve().parent.parent
 OUT = REPO / "out" / "bench"
@@ -74,12 +75,6 @@ CONFIGS = {
         ("over the limit (every 1)", 1),
     ],
 }
-
-
-def _percentile(values: list[float], q: float) -> float:
-    s = sorted(values)
-    k = max(0, min(len(s) - 1, math.ceil(q / 100 * len(s)) - 1))
-    return s[k]
 
 
 class _Proc:
@@ -210,7 +205,7 @@ def one_run(pace: bool, every: int, seconds: float) -> dict:
             "loop_missed_fraction": hs["missed_fraction"],
             "latency_n": len(lat),
             "latency_ms_p50": statistics.median(lat) if lat else None,
-            "latency_ms_p99": _percentile(lat, 99) if lat else None,
+            "latency_ms_p99": percentile(lat, 99) if lat else None,
             "latency_ms_max": max(lat) if lat else None,
             "latency_ms_startup_max": max(first) if first else None,
             "vr_reply_ms_p50": 1e3 * vlat["median_s"] if vlat["median_s"] else None,

@@ -39,6 +39,7 @@ sys.path.insert(0, str(REPO))
 
 import protocol  # noqa: E402
 from shared.endpoint import Endpoint  # noqa: E402
+from shared.latency import percentile  # noqa: E402
 from shared.link import open_link  # noqa: E402
 from vr_pc.contact_model import ContactModel, ContactParams, Surface  # noqa: E402
 
@@ -47,12 +48,6 @@ SURFACE = Surface(60.0, 7142.0, 0.0)
 SOCAT_PRIORITY = [0]
 GOAL_MEDIAN_MS = 0.3
 GOAL_P99_MS = 2.0
-
-
-def _percentile(values: list[float], q: float) -> float:
-    s = sorted(values)
-    k = max(0, min(len(s) - 1, round(q / 100 * len(s) + 0.5) - 1))
-    return s[k]
 
 
 def _sweep(n: int) -> list[int]:
@@ -221,10 +216,10 @@ def summarize(config: str, runs: list[dict], count: int, interval_s: float, fps:
         "fps_target": fps if config.startswith("headless") else None,
         "fps_achieved": statistics.median(r["fps"] for r in runs),
         "rtt_ms_median": statistics.median(ms),
-        "rtt_ms_p99": _percentile(ms, 99),
-        "rtt_ms_p999": _percentile(ms, 99.9),
+        "rtt_ms_p99": percentile(ms, 99),
+        "rtt_ms_p999": percentile(ms, 99.9),
         "rtt_ms_max": max(ms),
-        "rtt_ms_p99_per_run": [_percentile(r["rtt_ms"], 99) for r in runs],
+        "rtt_ms_p99_per_run": [percentile(r["rtt_ms"], 99) for r in runs],
         "vr_internal_ms_median": statistics.median(r["internal_median_ms"] for r in runs),
         "vr_internal_ms_p99": max(r["internal_p99_ms"] for r in runs),
         "scheduling": runs[0]["scheduling"],
@@ -289,7 +284,7 @@ def main(argv: list[str] | None = None) -> int:
             runs[c].append(r)
             print(
                 f"  {c} run {i + 1}/{args.repeats}: median {statistics.median(r['rtt_ms']):.3f} ms"
-                f", p99 {_percentile(r['rtt_ms'], 99):.3f} ms, fps {r['fps']:.1f}",
+                f", p99 {percentile(r['rtt_ms'], 99):.3f} ms, fps {r['fps']:.1f}",
                 flush=True,
             )
     rows = [summarize(c, runs[c], args.count, interval, args.fps) for c in configs]

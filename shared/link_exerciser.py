@@ -28,6 +28,7 @@ import protocol
 from protocol import Direction, StatusCode
 
 from .endpoint import Endpoint, HandshakeTimeout
+from .latency import percentile
 from .link import DEFAULT_BAUD, LinkError, LinkLost, PortUnavailable, open_link, wire_time_s
 
 #: Status codes kept out of the exercised sequences (they drive the handshake).
@@ -58,14 +59,6 @@ def expected_report(i: int) -> int:
 
 def expected_command(i: int) -> int:
     return COMMAND_SEQUENCE[i % len(COMMAND_SEQUENCE)]
-
-
-def _percentile(xs: list[float], q: float) -> float:
-    if not xs:
-        return float("nan")
-    xs = sorted(xs)
-    k = min(len(xs) - 1, max(0, round(q / 100 * (len(xs) - 1))))
-    return xs[k]
 
 
 def run_initiator(endpoint: Endpoint, count: int, *, timeout_s: float, live: bool) -> dict:
@@ -106,7 +99,7 @@ def run_initiator(endpoint: Endpoint, count: int, *, timeout_s: float, live: boo
         "elapsed_s": elapsed,
         "exchanges_per_s": count / elapsed if elapsed > 0 else float("inf"),
         "rtt_ms_median": statistics.median(rtts) * 1e3 if rtts else float("nan"),
-        "rtt_ms_p99": _percentile(rtts, 99) * 1e3,
+        "rtt_ms_p99": percentile(rtts, 99) * 1e3,
         "rtt_ms_max": max(rtts) * 1e3 if rtts else float("nan"),
     }
 

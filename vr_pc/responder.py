@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import collections
 import logging
-import math
 import os
 import threading
 import time
@@ -34,6 +33,7 @@ from dataclasses import dataclass
 
 from protocol import FingerAngle, Status, StatusCode
 from shared.endpoint import Endpoint
+from shared.latency import percentile
 from shared.link import LinkLost
 
 from .contact_model import ContactModel
@@ -62,12 +62,6 @@ class LatencySummary:
             "p99_s": self.p99_s,
             "max_s": self.max_s,
         }
-
-
-def _percentile(sorted_values: list[float], q: float) -> float:
-    """Nearest-rank percentile, q in 0..100."""
-    k = max(0, min(len(sorted_values) - 1, math.ceil(q / 100 * len(sorted_values)) - 1))
-    return sorted_values[k]
 
 
 class Responder:
@@ -223,7 +217,7 @@ class Responder:
         if not values:
             return LatencySummary(0, count, None, None, None)
         return LatencySummary(
-            len(values), count, _percentile(values, 50), _percentile(values, 99), mx
+            len(values), count, percentile(values, 50), percentile(values, 99), mx
         )
 
     def latencies_s(self) -> list[float]:
