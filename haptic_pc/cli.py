@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import sys
 from collections.abc import Sequence
@@ -410,8 +409,10 @@ def _run(args: argparse.Namespace, err: TextIO) -> int:
         if args.scene:
             options["scene"] = args.scene  # the scene file names its own effects
         elif args.drum_slew > 0:
-            # deg/s at the finger -> m/s at the fingertip (r = 0.08 m, the default finger)
-            options["slew_limit_m_per_s"] = math.radians(args.drum_slew) * 0.08
+            from simulation.params import FingerParams, deg_to_m
+
+            # deg/s at the finger -> m/s at the fingertip of the simulated finger
+            options["slew_limit_m_per_s"] = deg_to_m(args.drum_slew, FingerParams().radius_m)
     elif args.device == "replay":
         if not args.replay_log:
             _say("error: --device replay needs --replay-log FILE", err)
