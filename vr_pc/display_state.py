@@ -35,6 +35,9 @@ class LinkStatus:
     peer_silent: bool = False
     #: Why the link cannot go on (echo, refused coding), or None.
     link_error: str | None = None
+    #: haptic_pc's controller announced force codes only (traditional): no
+    #: pre-contact coding is in use, whatever vr_pc's own coding setting.
+    peer_force_only: bool = False
 
     #: Seconds without a byte after which the link is shown as stale.
     STALE_S = 0.5

@@ -136,6 +136,8 @@ class Responder:
         self.link_error: str | None = None
         #: The coding haptic_pc's controller announced and vr_pc follows, or None.
         self.coding_locked_to: str | None = None
+        #: haptic_pc's controller announced force codes only (either coding works).
+        self.peer_force_only = False
         #: Why the link failed (LinkLost message), or None.
         self.lost: str | None = None
         #: Set when the thread has ended (stop, link lost, or an error).
@@ -174,7 +176,8 @@ class Responder:
                 self.service(self.poll_s)
         except LinkLost as exc:
             self.lost = str(exc)
-            log.error("link lost: %s", exc)
+            # the CLI reports it (once, with the exit code); here only for -v
+            log.debug("responder: link lost: %s", exc)
         except BaseException as exc:  # reported by the CLI, never swallowed
             self.error = exc
             log.exception("responder failed")
@@ -252,6 +255,7 @@ class Responder:
             return
         self.link_error = None
         self.coding_locked_to = ev.coding
+        self.peer_force_only = ev.coding is None
         if ev.coding is None:
             log.info("haptic_pc's controller uses force codes only: either coding works")
         elif ev.coding != p.coding:
@@ -317,4 +321,5 @@ class Responder:
             haptic_mode=self.model.haptic_mode,
             peer_silent=self.peer_silent,
             link_error=self.link_error,
+            peer_force_only=self.peer_force_only,
         )

@@ -133,7 +133,7 @@ def test_link_lost_exits_4(spawn, vrkit, tmp_path):
     vr.wait_for_line("READY", timeout_s=30)
     socat.stop()  # the cable is pulled
     assert vr.wait(10) == ExitCode.LINK_LOST == 4
-    assert "link lost" in vr.stderr()
+    assert vr.stderr().count("link lost") == 1  # said once, by the CLI with the exit code
 
 
 @pytest.mark.integration

@@ -221,6 +221,17 @@ def test_vr_pc_follows_the_announced_coding():
     assert link.receive(0.1) == bytes([int(StatusCode.ZONE_EMPTY)])
 
 
+def test_a_force_only_controller_is_shown_as_such():
+    """Traditional announces force codes only: the readout must not claim DECAFF-A."""
+    responder, link, _ = _clocked_pair()
+    assert not responder.status().peer_force_only
+    link.send(int(StatusCode.HELLO))
+    link.send(int(StatusCode.CODING_FORCE_ONLY))
+    responder.service(0.5)
+    assert link.receive(0.1) == bytes([int(StatusCode.HELLO_ACK), int(StatusCode.CODING_ACCEPTED)])
+    assert responder.status().peer_force_only and responder.coding_locked_to is None
+
+
 def test_vr_pc_with_a_fixed_coding_refuses_a_mismatch_and_says_so(caplog):
     responder, link, _ = _clocked_pair(follow_coding=False)
     with caplog.at_level("ERROR", logger="vr_pc.responder"):

@@ -174,6 +174,16 @@ def test_link_health_line(link, expected, color):
     assert line.color == color
 
 
+def test_readout_names_the_coding_in_use() -> None:
+    # vr_pc's own coding while haptic_pc uses pre-contact codes ...
+    assert "surface 60.0 deg   DECAFF-B" in _texts(sc.build_frame(_frame(40, coding="decaff-b")))
+    # ... and no pre-contact coding at all once a force-only controller (traditional) announced
+    link = ds.LinkStatus(handshaken=True, seconds_since_byte=0.0, peer_force_only=True)
+    texts = _texts(sc.build_frame(_frame(40, link=link)))
+    assert "surface 60.0 deg   FORCE CODES ONLY" in texts
+    assert not any("DECAFF-A" in t for t in texts)
+
+
 def test_readout_shows_mode_rate_and_latency():
     link = ds.LinkStatus(
         handshaken=True, seconds_since_byte=0.0, exchange_hz=29.04, betas=100,
