@@ -181,10 +181,12 @@ def table(rows: list[dict], before: list[dict] | None = None) -> str:
 BOUND_SURFACE_DEG = 120.0
 BOUND_SPEEDS = (100.0, 500.0, 800.0, 1000.0, 1500.0, 2000.0)
 BOUND_HZ = (11.0, 17.0, 29.0, 100.0)
-#: The bound grid's controllers: DECAFF-B as shipped, with the zone's braking term,
-#: as it was before the braking-aware servo reference, traditional, and the drum
-#: pre-placed at the surface (what the hardware allows with perfect knowledge).
-BOUND_CONTROLLERS = ("decaff-b", "decaff-b-zone", "decaff-b-unshaped", "traditional", "oracle")
+#: The bound grid's controllers: DECAFF-B as shipped (speed zone with the drum's
+#: braking term, T announced in the handshake), the plain speed zone (no braking
+#: term: the default before the period announcement), as it was before the
+#: braking-aware servo reference, traditional, and the drum pre-placed at the
+#: surface (what the hardware allows with perfect knowledge).
+BOUND_CONTROLLERS = ("decaff-b", "decaff-b-plain", "decaff-b-unshaped", "traditional", "oracle")
 #: The cruise approach starts here and must end by here (the finger's range is 0..180).
 CRUISE_START_DEG, CRUISE_LAST_DEG = 5.0, 175.0
 #: Time the nominal hand (11 Hz, zeta 0.7) takes to bring the finger up to speed, s.
@@ -226,10 +228,10 @@ def bound_controller(name: str, surface_deg: float):
 
     if name == "decaff-b":
         return DecaffB()
-    if name == "decaff-b-zone":
-        return DecaffB(zone_braking=True)
+    if name == "decaff-b-plain":
+        return DecaffB(zone_braking=False)
     if name == "decaff-b-unshaped":
-        return DecaffB(drum_brake_deg_s2=0.0)
+        return DecaffB(drum_brake_deg_s2=0.0, zone_braking=False)
     if name == "oracle":
         return surface_oracle(surface_deg)
     return name

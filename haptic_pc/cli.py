@@ -504,10 +504,18 @@ def _run(args: argparse.Namespace, log: logging.Logger, signals: app.StopSignals
             log.error("%s", exc)
             return app.ExitCode.PORT
         with link:
+            period_ms = controller.announced_period_ms(every / args.rate)
+            if period_ms is not None:
+                log.info(
+                    "announcing the exchange period, %d ms (DECAFF-B's zone braking term)",
+                    period_ms,
+                )
             endpoint = Endpoint(
                 link,
                 protocol.HapticConnection(
-                    coding=controller.needs_coding, watchdog_s=safety.watchdog_s
+                    coding=controller.needs_coding,
+                    watchdog_s=safety.watchdog_s,
+                    exchange_period_ms=period_ms,
                 ),
             )
             print(

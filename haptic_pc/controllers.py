@@ -75,11 +75,13 @@ from typing import ClassVar
 
 from protocol import (
     ALPHA_MAX_DEG,
+    PERIOD_MAX_MS,
     ZONE_RULES,
     Force,
     PreContact,
     Status,
     StatusCode,
+    round_half_up,
     zone_depth_deg,
     zone_entry_latch_deg,
 )
@@ -192,6 +194,14 @@ class Controller(abc.ABC):
     def reset(self) -> None:
         """Forget every latch and the last command (start, or after the safe state)."""
 
+    def announced_period_ms(self, exchange_period_s: float) -> int | None:
+        """The exchange period to announce in the handshake, whole ms, or None.
+
+        Only a law whose display-side rule needs T announces it (DECAFF-B's
+        zone braking term); every other law keeps the handshake as it was.
+        """
+        return None
+
     @abc.abstractmethod
     def on_command(self, msg: PreContact | Force | Status, ctx: ExchangeContext) -> None:
         """Take in one valid command."""
@@ -235,9 +245,10 @@ class Controller(abc.ABC):
 
 
 #: The modelled drum's braking deceleration, deg/s²: its force limit F_max = 10 N on its
-#: 0.05 kg effective mass at the 0.08 m fingertip radius (200 m/s², 2500 rad/s²). A real
-#: drum's is measured; a smaller value only brakes earlier.
-DRUM_BRAKE_DEG_S2 = math.degrees(10.0 / 0.05 / 0.08)
+#: 0.05 kg effective mass at the 0.08 m fingertip radius (200 m/s², 2500 rad/s²;
+#: ``DEVICE.drum_brake_deg_s2``). A real drum's is measured; a smaller value only brakes
+#: earlier.
+DRUM_BRAKE_DEG_S2 = DEVICE.drum_brake_deg_s2
 
 
 class DrumTracker:
@@ -498,13 +509,17 @@ class DecaffB(_ContactLaw, Controller):
       deg/s and 30-60 deg past the latch (a drum already at the surface
       stops a 2000 deg/s finger within 1.4 deg: the finger's momentum was
       never the limit). Not in the source (its finger was slower).
-    * ``zone_braking=True`` adds the drum's braking gap ``v**2 / a`` to the
-      speed zone (:func:`protocol.braking_gap_deg`, the ``brake_deg`` of
-      :meth:`zone_brake_deg`): the surface is then known early enough for
-      the drum to stop from the finger's speed. It matters only where
-      ``beta' > a T`` (above 1432 deg/s at 100 Hz, never at S <= 29 Hz), and
-      the display must use the same ``ContactParams.zone_brake_deg`` — i.e.
-      know T — so it is off by default (the lockstep runner wires both).
+    * ``zone_braking=True`` (default) adds the drum's braking gap ``v**2 / a``
+      to the speed zone (:func:`protocol.braking_gap_deg`, the ``brake_deg``
+      of :meth:`zone_brake_deg`, ``a = DEVICE.drum_brake_deg_s2``): the
+      surface is then known early enough for the drum to stop from the
+      finger's speed. It matters only where ``beta' > a T`` (above 1432 deg/s
+      at 100 Hz, never at S <= 29 Hz). The display must use the same
+      ``ContactParams.zone_brake_deg``, so it must know T: haptic_pc announces
+      its period in whole ms in the handshake (:meth:`announced_period_ms`,
+      ``protocol.period_codes``, 1..95 ms) and both sides use that whole-ms T;
+      above 95 ms (S < 10.5 Hz) nothing is announced and the term is 0 on
+      both sides (the plain speed zone). The lockstep builder wires both.
     * Soft surfaces: the entry's latch is a guess within the zone interval,
       so on a soft surface the first force code re-latches ``gamma* =
       beta_sent`` (the real surface, within the wire's last degree; the
@@ -528,7 +543,7 @@ class DecaffB(_ContactLaw, Controller):
         stop_tolerance_deg: float = 0.5,
         zone_rule: str = "speed",
         drum_brake_deg_s2: float = DRUM_BRAKE_DEG_S2,
-        zone_braking: bool = False,
+        zone_braking: bool = True,
     ) -> None:
         if isinstance(drum_brake_deg_s2, bool) or not (
             isinstance(drum_brake_deg_s2, (int, float))
@@ -566,15 +581,28 @@ class DecaffB(_ContactLaw, Controller):
     def outside_surfaces(self) -> bool:
         return self._last.precontact_seen
 
+    def announced_period_ms(self, exchange_period_s: float) -> int | None:
+        """T in whole ms (1..95) when the zone's braking term needs the display to know it."""
+        if self.zone_rule != "speed" or not self.zone_braking:
+            return None
+        if not (math.isfinite(exchange_period_s) and exchange_period_s > 0.0):
+            return None
+        ms = round_half_up(exchange_period_s * 1000.0)
+        return ms if 1 <= ms <= PERIOD_MAX_MS else None
+
     def zone_brake_deg(self, exchange_period_s: float) -> float:
         """The speed zone's braking term ``a * T**2`` (deg) for an exchange period (s).
 
-        0 unless ``zone_braking`` (the plain speed zone). The display must use
-        the same value (``ContactParams.zone_brake_deg``).
+        ``a`` is the device's drum deceleration (``DEVICE.drum_brake_deg_s2``)
+        and T the period as the handshake announces it (whole ms,
+        :meth:`announced_period_ms`), so the display computes the same value
+        (``ContactParams.zone_brake_deg``). 0 without ``zone_braking`` or when
+        the period cannot be announced (the plain speed zone on both sides).
         """
-        if self.zone_rule != "speed" or not self.zone_braking:
+        ms = self.announced_period_ms(exchange_period_s)
+        if ms is None:
             return 0.0
-        return self.drum_brake_deg_s2 * exchange_period_s * exchange_period_s
+        return DEVICE.zone_brake_deg(ms)
 
     def _latch(self, ctx: ExchangeContext) -> float:
         if self.zone_rule == "speed":

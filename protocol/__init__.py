@@ -52,6 +52,7 @@ from ._events import (
     PeerHello,
     PeerSilent,
     PeerStopped,
+    PeriodAnnounced,
     Reply,
     ReportFrame,
 )
@@ -69,6 +70,9 @@ from ._table import (
     MAX_FINGERS,
     OFFER_CODES,
     OFFER_FINGERS,
+    PERIOD_HIGH,
+    PERIOD_LOW,
+    PERIOD_MAX_MS,
     REFUSED_CODES,
     REFUSED_FINGERS,
     STATUS_DIRECTIONS,
@@ -76,6 +80,7 @@ from ._table import (
     Direction,
     Role,
     StatusCode,
+    period_codes,
 )
 from ._zone import (
     ZONE_MARGIN,
@@ -123,6 +128,11 @@ __all__ = [
     "PeerHello",
     "PeerSilent",
     "PeerStopped",
+    "PeriodAnnounced",
+    "PERIOD_HIGH",
+    "PERIOD_LOW",
+    "PERIOD_MAX_MS",
+    "period_codes",
     "Reply",
     "Role",
     "Side",

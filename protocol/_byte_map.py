@@ -8,7 +8,26 @@ from __future__ import annotations
 
 from ._codec import decode_command, decode_report
 from ._messages import FingerAngle, Force, Invalid, PreContact, Status
-from ._table import FORCE_OFFSET, FRAME_SEQUENCE, STATUS_MEANING, STATUS_ROLE, Role
+from ._table import (
+    FORCE_OFFSET,
+    FRAME_SEQUENCE,
+    PERIOD_HIGH,
+    PERIOD_LOW,
+    STATUS_MEANING,
+    STATUS_ROLE,
+    Role,
+)
+
+#: Code runs shown as one row: ``FIRST``..``LAST`` and what the byte's position means.
+_GROUPS = (
+    (
+        FRAME_SEQUENCE,
+        "exchange frame start, sequence n = byte - {first} (a reply frame echoes its "
+        "report frame's n)",
+    ),
+    (PERIOD_HIGH, "exchange period announcement, first code: h = byte - {first}"),
+    (PERIOD_LOW, "its second code: l = byte - {first}; T = 8 h + l ms (1..95)"),
+)
 
 
 def _role(msg: object) -> str:
@@ -26,12 +45,11 @@ def _kind(msg: object) -> str:
         return "pre-contact distance alpha = byte (deg; 50 = nothing in range)"
     if isinstance(msg, Force):
         return f"force F% = byte - {FORCE_OFFSET} (0..100 % of F_max)"
-    if isinstance(msg, Status) and msg.code in FRAME_SEQUENCE:
-        first, last = FRAME_SEQUENCE[0], FRAME_SEQUENCE[-1]
-        return (
-            f"`{first.name}`..`{last.name}`: exchange frame start, sequence n = byte - "
-            f"{int(first)} (a reply frame echoes its report frame's n)"
-        )
+    if isinstance(msg, Status):
+        for codes, meaning in _GROUPS:
+            if msg.code in codes:
+                first, last = codes[0], codes[-1]
+                return f"`{first.name}`..`{last.name}`: " + meaning.format(first=int(first))
     if isinstance(msg, Status):
         return f"`{msg.code.name}`: {STATUS_MEANING[msg.code]}"
     assert isinstance(msg, Invalid)
@@ -44,7 +62,7 @@ def _runs(decode) -> list[tuple[int, int, str, str]]:
         msg = decode(b)
         kind = _kind(msg)
         grouped = not kind.startswith("`") or (
-            isinstance(msg, Status) and msg.code in FRAME_SEQUENCE
+            isinstance(msg, Status) and any(msg.code in codes for codes, _ in _GROUPS)
         )
         if runs and runs[-1][2] == kind and grouped:
             runs[-1] = (runs[-1][0], b, kind, runs[-1][3])

@@ -68,6 +68,7 @@ from ._events import (
     PeerHello,
     PeerSilent,
     PeerStopped,
+    PeriodAnnounced,
     Reply,
     ReportFrame,
 )
@@ -80,6 +81,8 @@ from ._table import (
     MAX_FINGERS,
     OFFER_CODES,
     OFFER_FINGERS,
+    PERIOD_HIGH,
+    PERIOD_LOW,
     REFUSED_CODES,
     REFUSED_FINGERS,
     STATUS_DIRECTIONS,
@@ -87,9 +90,14 @@ from ._table import (
     Direction,
     Role,
     StatusCode,
+    period_codes,
 )
 
 _OFFER_BYTES = frozenset(int(code) for code in OFFER_FINGERS)
+_PERIOD_HIGH_OF = {int(code): h for h, code in enumerate(PERIOD_HIGH)}
+_PERIOD_LOW_OF = {int(code): low for low, code in enumerate(PERIOD_LOW)}
+#: Bytes that keep the handshake's announcement window open on vr_pc's side.
+_HANDSHAKE_TAIL = _OFFER_BYTES | set(_PERIOD_HIGH_OF) | set(_PERIOD_LOW_OF)
 
 __all__ = [
     "TRANSITIONS",
@@ -233,6 +241,9 @@ class _Connection:
         self._framer: FrameAssembler | None = None
         #: vr_pc: the byte after a coding announcement may be haptic_pc's offer.
         self._offer_pending = False
+        #: vr_pc: the bytes right after the coding (and offer) may announce the period.
+        self._period_window = False
+        self._period_high: int | None = None
         #: vr_pc with no session yet: slots of a frame left to skip (never acted on).
         self._skip_slots = 0
 
@@ -325,6 +336,9 @@ class _Connection:
             if self._offer_pending and b not in _OFFER_BYTES:
                 self._offer_pending = False
                 self._no_offer(out)
+            if self._period_window and b not in _HANDSHAKE_TAIL:
+                self._period_window = False  # the announcements are over
+                self._period_high = None
             role = roles[b]
             if role is None:
                 st.invalid += 1
@@ -472,6 +486,10 @@ class HapticConnection(_Connection):
         fingers: the fingers this side drives (1..5). N >= 2 is offered after
             the coding; frames start once :class:`FingersAgreed` says N. 1 sends
             no offer: today's one-byte exchange.
+        exchange_period_ms: the exchange period to announce after the coding
+            (and offer), whole ms 1..95 (:func:`protocol.period_codes`), or None
+            to announce none (today's handshake; only a controller whose display
+            rule needs T announces it).
     """
 
     side = Side.HAPTIC
@@ -485,8 +503,12 @@ class HapticConnection(_Connection):
         max_bytes_per_call: int = 64,
         coding_window_s: float = 1.0,
         fingers: int = 1,
+        exchange_period_ms: int | None = None,
     ) -> None:
         check_fingers("fingers", fingers)
+        #: The period announcement's two bytes (b"" when none is announced).
+        self._period_bytes = b"" if exchange_period_ms is None else period_codes(exchange_period_ms)
+        self.exchange_period_ms = exchange_period_ms
         if coding not in CODING_CODES:
             raise ValueError(f"coding must be decaff-a, decaff-b or None (either), got {coding!r}")
         super().__init__(
@@ -521,12 +543,14 @@ class HapticConnection(_Connection):
     # -- sending -------------------------------------------------------------------
 
     def hello(self, now_s: float) -> bytes:
-        """The start-up bytes: ``HELLO``, then the coding (repeat until acknowledged)."""
+        """The start-up bytes: ``HELLO``, the coding, the finger offer (N >= 2) and the
+        exchange period (when announced); repeat until acknowledged."""
         if self.state is ConnectionState.ERROR:
             raise RuntimeError(f"the connection is in its error state: {self.error}")
         self._go(_Input.SEND_HELLO)
         self._hello_s = now_s
-        return bytes((int(StatusCode.HELLO), int(self.coding_code))) + self._offer()
+        head = bytes((int(StatusCode.HELLO), int(self.coding_code)))
+        return head + self._offer() + self._period_bytes
 
     def _offer(self) -> bytes:
         if self.fingers_offered == 1:
@@ -697,6 +721,7 @@ class HapticConnection(_Connection):
                 self._out += bytes((int(StatusCode.HELLO_ACK), int(self.coding_code)))
                 if self.fingers > 1:  # the new peer must learn the agreed count again
                     self._out += self._offer()
+                self._out += self._period_bytes  # and the period its zone rule needs
                 out.append(PeerHello())
         elif code is StatusCode.FINGERS_ACCEPTED or code in REFUSED_FINGERS:
             self._fingers_answer(code, now_s, out)
@@ -758,6 +783,8 @@ class DisplayConnection(_Connection):
         self._asked_s = float("-inf")
         #: The fingers this display shows (None: whatever haptic_pc offers).
         self.display_fingers = fingers
+        #: The exchange period haptic_pc announced last, ms (None: none announced).
+        self.peer_period_ms: int | None = None
 
     def send(self, msg: PreContact | Force | Status, now_s: float | None = None) -> bytes:
         """The byte for a reply (alpha, force, zone) or a command-direction status code."""
@@ -884,8 +911,29 @@ class DisplayConnection(_Connection):
             self._out.append(int(answer))
             out.append(CodingAnnounced(code, want, accepted))
             self._offer_pending = True  # the next byte may be the finger-count offer
+            self._period_window = True  # ... and the next two the exchange period
+            self._period_high = None
         elif code in OFFER_FINGERS:
             self._offer(code, out)
+        elif int(code) in _PERIOD_HIGH_OF:
+            if not self._period_window:
+                st.unexpected += 1  # announced right after the coding (and offer) only
+                return
+            self._period_high = _PERIOD_HIGH_OF[int(code)]
+        elif int(code) in _PERIOD_LOW_OF:
+            high, self._period_high = self._period_high, None
+            if not self._period_window or high is None or self._before_prev != int(
+                PERIOD_HIGH[high]
+            ):
+                st.unexpected += 1  # a second code without its first: ignored
+                return
+            ms = len(PERIOD_LOW) * high + _PERIOD_LOW_OF[int(code)]
+            self._period_window = False
+            if ms == 0:
+                st.unexpected += 1
+                return
+            self.peer_period_ms = ms
+            out.append(PeriodAnnounced(ms))
         elif code is StatusCode.HELLO_ACK:
             st.acks_received += 1
             if self._go(_Input.HELLO_ACK) is ConnectionState.IDLE:

@@ -38,6 +38,18 @@ class CodingAnnounced:
 
 
 @dataclass(frozen=True, slots=True)
+class PeriodAnnounced:
+    """vr_pc's side: haptic_pc announced its exchange period (whole ms, 1..95).
+
+    Sent by a controller whose display-side rule needs T (DECAFF-B's speed
+    zone with the drum's braking term, ``protocol.braking_gap_deg``), right
+    after its coding (and finger offer) in the handshake.
+    """
+
+    period_ms: int
+
+
+@dataclass(frozen=True, slots=True)
 class CodingAnswer:
     """haptic_pc's side: vr_pc accepted the announced coding (a refusal is a :class:`LinkError`)."""
 
@@ -175,6 +187,7 @@ Event = (
     HandshakeDone
     | PeerHello
     | CodingAnnounced
+    | PeriodAnnounced
     | CodingAnswer
     | Reply
     | Announcement

@@ -108,6 +108,30 @@ class StatusCode(enum.IntEnum):
     FRAME_ANNOUNCE = 0xDC  # 220
     #: Frame end, both directions: a frame counts only with exactly N slots before it.
     FRAME_END = 0xDD  # 221
+    #: haptic_pc announces its exchange period T (whole ms, 1..95) after its coding
+    #: (and finger offer) as two codes, PERIOD_HIGH_h then PERIOD_LOW_l: T = 8 h + l.
+    #: Only a controller whose display-side rule needs T sends it (DECAFF-B's speed
+    #: zone with the drum's braking term); both codes are needed, a lone one is ignored.
+    PERIOD_HIGH_0 = 0xE4  # 228
+    PERIOD_HIGH_1 = 0xE5
+    PERIOD_HIGH_2 = 0xE6
+    PERIOD_HIGH_3 = 0xE7
+    PERIOD_HIGH_4 = 0xE8
+    PERIOD_HIGH_5 = 0xE9
+    PERIOD_HIGH_6 = 0xEA
+    PERIOD_HIGH_7 = 0xEB
+    PERIOD_HIGH_8 = 0xEC
+    PERIOD_HIGH_9 = 0xED
+    PERIOD_HIGH_10 = 0xEE
+    PERIOD_HIGH_11 = 0xEF  # 239
+    PERIOD_LOW_0 = 0xB6  # 182
+    PERIOD_LOW_1 = 0xB7
+    PERIOD_LOW_2 = 0xB8
+    PERIOD_LOW_3 = 0xB9
+    PERIOD_LOW_4 = 0xBA
+    PERIOD_LOW_5 = 0xBB
+    PERIOD_LOW_6 = 0xBC
+    PERIOD_LOW_7 = 0xBD  # 189
 
 
 class Direction(enum.Enum):
@@ -139,6 +163,7 @@ STATUS_DIRECTIONS: dict[StatusCode, frozenset[Direction]] = {
     **{c: frozenset({Direction.REPORT}) for c in StatusCode if c.name.startswith("OFFER_")},
     **{c: frozenset({Direction.COMMAND}) for c in StatusCode if c.name.startswith("FINGERS_")},
     **{code: _BOTH for code in StatusCode if code.name.startswith("FRAME_")},
+    **{c: frozenset({Direction.REPORT}) for c in StatusCode if c.name.startswith("PERIOD_")},
 }
 
 
@@ -151,7 +176,7 @@ class Role(enum.Enum):
     * ``ANNOUNCEMENT``: unsolicited news (haptic_pc's mode, vr_pc's surface
       class); no reply, no FIFO slot.
     * ``LINK``: link control (hello, acknowledge, stop, keep-alive, coding,
-      the finger-count offer and its answer).
+      the finger-count offer and its answer, the exchange period).
     * ``FRAME``: frame start and end (several fingers only): they delimit the
       per-finger slots, each slot holding one ``EXCHANGE`` or ``ANNOUNCEMENT``
       byte of the per-finger code.
@@ -184,6 +209,7 @@ STATUS_ROLE: dict[StatusCode, Role] = {
     StatusCode.SURFACE_SOFT: Role.ANNOUNCEMENT,
     **{code: Role.LINK for code in StatusCode if code.name.startswith(("OFFER_", "FINGERS_"))},
     **{code: Role.FRAME for code in StatusCode if code.name.startswith("FRAME_")},
+    **{code: Role.LINK for code in StatusCode if code.name.startswith("PERIOD_")},
 }
 
 #: The coding announcement for each controller coding name (None: either coding).
@@ -238,6 +264,16 @@ STATUS_MEANING: dict[StatusCode, str] = {
     },
     StatusCode.FRAME_ANNOUNCE: "frame start: one announcement per finger",
     StatusCode.FRAME_END: "frame end (exactly N slots since the start)",
+    **{
+        code: "exchange period T = 8 h + l ms, first code: h = byte - 228"
+        for code in StatusCode
+        if code.name.startswith("PERIOD_HIGH_")
+    },
+    **{
+        code: "exchange period T = 8 h + l ms, second code: l = byte - 182"
+        for code in StatusCode
+        if code.name.startswith("PERIOD_LOW_")
+    },
 }
 
 #: Most fingers a framed exchange carries.
@@ -259,6 +295,29 @@ FRAME_SEQUENCE: tuple[StatusCode, ...] = tuple(
         key=int,
     )
 )
+
+
+#: The exchange-period announcement's two code ranges (h, then l: T = 8 h + l ms).
+PERIOD_HIGH: tuple[StatusCode, ...] = tuple(
+    sorted((c for c in StatusCode if c.name.startswith("PERIOD_HIGH_")), key=int)
+)
+PERIOD_LOW: tuple[StatusCode, ...] = tuple(
+    sorted((c for c in StatusCode if c.name.startswith("PERIOD_LOW_")), key=int)
+)
+#: Longest exchange period the announcement carries, ms (S down to 10.5 Hz).
+PERIOD_MAX_MS = len(PERIOD_HIGH) * len(PERIOD_LOW) - 1
+
+
+def period_codes(period_ms: int) -> bytes:
+    """The two bytes announcing an exchange period of ``period_ms`` (whole ms, 1..95)."""
+    if isinstance(period_ms, bool) or not isinstance(period_ms, int):
+        raise ValueError(f"the exchange period must be whole ms, got {period_ms!r}")
+    if not 1 <= period_ms <= PERIOD_MAX_MS:
+        raise ValueError(
+            f"the exchange period announcement carries 1..{PERIOD_MAX_MS} ms, got {period_ms}"
+        )
+    h, low = divmod(period_ms, len(PERIOD_LOW))
+    return bytes((int(PERIOD_HIGH[h]), int(PERIOD_LOW[low])))
 
 
 def _check_table() -> None:

@@ -11,6 +11,7 @@ degrees as on the wire.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from protocol import ALPHA_MAX_DEG
@@ -33,6 +34,8 @@ class DeviceSpec:
         alpha_star_a_deg: DECAFF-A's latch distance alpha*, deg (eq. 3.3).
         alpha_star_b_deg: DECAFF-B's zone depth alpha*, deg (eqs. 5.1-5.2);
             also the display's zone depth.
+        drum_mass_kg: the drum's effective mass at the fingertip radius, kg
+            (the simulated drum's; a real drum's is measured).
     """
 
     f_max_n: float = 10.0
@@ -40,6 +43,24 @@ class DeviceSpec:
     alpha_max_deg: int = ALPHA_MAX_DEG
     alpha_star_a_deg: float = 30.0
     alpha_star_b_deg: float = 10.0
+    drum_mass_kg: float = 0.05
+
+    @property
+    def drum_brake_deg_s2(self) -> float:
+        """The drum's braking deceleration, deg/s²: F_max on its mass at radius r
+        (10 N / 0.05 kg / 0.08 m = 2500 rad/s², 143,239 deg/s²). Both machines
+        use it in DECAFF-B's zone braking term ``a T**2``."""
+        return math.degrees(self.f_max_n / self.drum_mass_kg / self.fingertip_radius_m)
+
+    def zone_brake_deg(self, period_ms: int) -> float:
+        """DECAFF-B's zone braking term ``a T**2`` (deg) for an exchange period in whole ms.
+
+        The one formula both machines use: haptic_pc for the period it
+        announces in the handshake, vr_pc for the period it received
+        (``protocol.braking_gap_deg`` takes it as ``brake_deg``).
+        """
+        t = period_ms / 1000.0
+        return self.drum_brake_deg_s2 * t * t
 
 
 @dataclass(frozen=True, slots=True)

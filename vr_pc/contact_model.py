@@ -78,6 +78,7 @@ is lost.
 from __future__ import annotations
 
 import collections
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -171,7 +172,9 @@ class ContactParams:
         zone_brake_deg: the speed zone's braking term ``a * T**2`` (deg: the
             drum's braking deceleration times the exchange period squared, see
             :func:`protocol.braking_gap_deg`); 0 (default) leaves it out.
-            haptic_pc's DECAFF-B must use the same (``DecaffB.zone_brake_deg(T)``).
+            haptic_pc's DECAFF-B must use the same (``DecaffB.zone_brake_deg(T)``):
+            vr_pc sets it from the period haptic_pc announces in the handshake
+            (:meth:`with_exchange_period`).
         announce_period_s: the surface class is re-announced at least this
             often, s (> 0).
         announce: send the surface-class announcements at all (False: a
@@ -188,6 +191,15 @@ class ContactParams:
     zone_brake_deg: float = 0.0
     announce_period_s: float = 1.0
     announce: bool = True
+
+    def with_exchange_period(self, period_ms: int) -> ContactParams:
+        """These parameters with the zone braking term for haptic_pc's announced period.
+
+        ``a T**2`` with the device's drum deceleration (``DEVICE.zone_brake_deg``),
+        the same whole-ms T haptic_pc's DECAFF-B uses, so both machines compute
+        the same zone from the same betas.
+        """
+        return dataclasses.replace(self, zone_brake_deg=DEVICE.zone_brake_deg(period_ms))
 
     def __post_init__(self) -> None:
         if _real("F_max (N)", self.f_max_n, 0.0, F_MAX_MAX_N) <= 0:

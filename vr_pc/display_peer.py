@@ -4,7 +4,7 @@ Rules of this module: pure (no port, no thread, no clock; time comes in with
 each byte). It is what :class:`~vr_pc.responder.Responder` does on a real
 link, without the I/O: every byte goes through vr_pc's own
 :class:`protocol.DisplayConnection`, which alone decodes the handshake,
-``STOP``, keep-alives, coding announcements and invalid bytes; each beta it
+``STOP``, keep-alives, coding and period announcements and invalid bytes; each beta it
 passes on is answered by the :class:`~vr_pc.contact_model.ContactModel`,
 followed by the model's surface-class announcement when one is due.
 
@@ -24,6 +24,7 @@ from protocol import (
     FingerAngle,
     PeerBack,
     PeerStopped,
+    PeriodAnnounced,
     StatusCode,
 )
 
@@ -66,4 +67,6 @@ class DisplayPeer:
                 self.model.reset()  # the next beta is not differenced across the pause
             elif isinstance(ev, CodingAnnounced) and ev.accepted and ev.coding is not None:
                 self.model.params = dataclasses.replace(self.model.params, coding=ev.coding)
+            elif isinstance(ev, PeriodAnnounced):
+                self.model.params = self.model.params.with_exchange_period(ev.period_ms)
         return tuple(self.connection.data_to_send()) + tuple(answers)

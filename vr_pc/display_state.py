@@ -38,6 +38,8 @@ class LinkStatus:
     #: haptic_pc's controller announced force codes only (traditional): no
     #: pre-contact coding is in use, whatever vr_pc's own coding setting.
     peer_force_only: bool = False
+    #: The exchange period haptic_pc announced in the handshake, ms (None: none).
+    peer_period_ms: int | None = None
 
     #: Seconds without a byte after which the link is shown as stale.
     STALE_S = 0.5

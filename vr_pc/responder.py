@@ -44,6 +44,7 @@ from protocol import (
     PeerHello,
     PeerSilent,
     PeerStopped,
+    PeriodAnnounced,
 )
 from shared.app import request_realtime_priority
 from shared.endpoint import Endpoint
@@ -138,6 +139,8 @@ class Responder:
         self.coding_locked_to: str | None = None
         #: haptic_pc's controller announced force codes only (either coding works).
         self.peer_force_only = False
+        #: The exchange period haptic_pc announced, ms (None: none announced).
+        self.peer_period_ms: int | None = None
         #: Why the link failed (LinkLost message), or None.
         self.lost: str | None = None
         #: Set when the thread has ended (stop, link lost, or an error).
@@ -228,6 +231,14 @@ class Responder:
             log.info("HELLO from haptic_pc: acknowledged")
         elif isinstance(ev, CodingAnnounced):
             self._on_coding(ev)
+        elif isinstance(ev, PeriodAnnounced):
+            self.peer_period_ms = ev.period_ms
+            self.model.params = self.model.params.with_exchange_period(ev.period_ms)
+            log.info(
+                "haptic_pc's exchange period: %d ms (DECAFF-B zone braking term %.1f deg)",
+                ev.period_ms,
+                self.model.params.zone_brake_deg,
+            )
         elif isinstance(ev, PeerSilent):
             self.peer_silent = True
             log.warning("peer silent: no valid byte from haptic_pc for %.2f s", ev.silent_s)
@@ -322,4 +333,5 @@ class Responder:
             peer_silent=self.peer_silent,
             link_error=self.link_error,
             peer_force_only=self.peer_force_only,
+            peer_period_ms=self.peer_period_ms,
         )

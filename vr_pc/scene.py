@@ -269,6 +269,8 @@ def _readout(frame: Frame, layout: Layout, out: _Layers) -> None:
         text("", TEXT, 10)
         text("", TEXT, 10, 4)
     coding = "FORCE CODES ONLY" if frame.link.peer_force_only else p.coding.upper()
+    if p.coding == "decaff-b" and p.zone_brake_deg > 0 and frame.link.peer_period_ms:
+        coding += f" (T {frame.link.peer_period_ms} ms)"
     text(f"surface {s.position_deg:.1f} deg   {coding}", TEXT, 11, 10)
     text(f"K {s.stiffness_n_per_m:.6g} N/m   B {s.damping_n_s_per_m:.6g} N·s/m")
     text(f"F_max {p.f_max_n:g} N   r {p.fingertip_length_m * 1e3:g} mm", DIM, 10, 5)

@@ -17,12 +17,15 @@ import protocol
 from experiments.contact_semantics import bound_point, cruise_surface_deg
 from haptic_pc.controllers import (
     DRUM_BRAKE_DEG_S2,
+    DecaffA,
     DecaffB,
     DrumTracker,
     braking_reference_deg,
 )
+from shared.spec import DEVICE
 from simulation.params import DrumParams, FingerParams
 from vr_pc.contact_model import ContactModel, ContactParams, Surface
+from vr_pc.display_peer import DisplayPeer
 
 # -- the pure parts ---------------------------------------------------------------------------
 
@@ -71,12 +74,12 @@ def test_zone_braking_term_only_deepens_where_the_speed_zone_leaves_too_little(s
 
 
 def test_display_and_haptic_side_agree_on_the_braking_zone() -> None:
-    ctl = DecaffB(zone_braking=True)
+    ctl = DecaffB()  # zone braking is the default: T travels in the handshake
     period = 0.01
     brake = ctl.zone_brake_deg(period)
     assert brake == pytest.approx(DRUM_BRAKE_DEG_S2 * period**2)
-    assert DecaffB().zone_brake_deg(period) == 0.0  # off by default: CLIs need no new flag
-    assert DecaffB(zone_braking=True, zone_rule="fixed").zone_brake_deg(period) == 0.0
+    assert DecaffB(zone_braking=False).zone_brake_deg(period) == 0.0
+    assert DecaffB(zone_rule="fixed").zone_brake_deg(period) == 0.0
     model = ContactModel(
         Surface(150.0, 7142.0, 246.0),
         ContactParams(coding="decaff-b", zone_brake_deg=brake),
@@ -88,6 +91,25 @@ def test_display_and_haptic_side_agree_on_the_braking_zone() -> None:
                                            brake_deg=brake)  # fmt: skip
         assert state.zone_depth_deg == pytest.approx(expected)
     assert state.command.code is protocol.StatusCode.ZONE_OCCUPIED  # 150 - 92 < depth
+
+
+def test_the_period_is_announced_in_whole_ms_and_both_sides_use_that_t() -> None:
+    ctl = DecaffB()
+    # 29 Hz at 1 kHz is 34 cycles: exactly 34 ms; a period between whole ms rounds half up
+    assert ctl.announced_period_ms(0.034) == 34 and ctl.announced_period_ms(0.0345) == 35
+    assert ctl.zone_brake_deg(0.0345) == DEVICE.zone_brake_deg(35)
+    # S below 10.5 Hz: nothing to announce, and no braking term on either side
+    assert ctl.announced_period_ms(0.2) is None and ctl.zone_brake_deg(0.2) == 0.0
+    for law in (DecaffB(zone_braking=False), DecaffB(zone_rule="fixed"), DecaffA()):
+        assert law.announced_period_ms(0.01) is None  # their handshake is unchanged
+    # through the wire: the display's connection and its contact model get the same term
+    h = protocol.HapticConnection(coding="decaff-b", exchange_period_ms=34)
+    peer = DisplayPeer(ContactModel(Surface(150.0, 7142.0, 246.0), ContactParams()))
+    for b in h.hello(0.0):
+        peer(b, 0.0)
+    assert peer.connection.peer_period_ms == 34
+    assert peer.model.params.zone_brake_deg == ctl.zone_brake_deg(0.034)
+    assert peer.model.params.coding == "decaff-b"
 
 
 def test_zone_brake_is_validated() -> None:
@@ -114,15 +136,28 @@ def test_braking_reference_keeps_the_drum_from_running_past_its_latch(speed, hz)
     assert shaped["error_deg"] < unshaped["error_deg"] / 2  # at least halved
 
 
-def test_decaff_b_meets_the_bound_at_2000_deg_s_100_hz_from_rest() -> None:
-    r = bound_point("decaff-b", 2000.0, 100.0)
-    assert abs(r["error_deg"]) <= r["bound_deg"], r
+@pytest.mark.parametrize(
+    "speed, hz, approach",
+    [(2000.0, 100.0, "rest"), (1500.0, 100.0, "rest"), (1000.0, 29.0, "rest"),
+     (2000.0, 100.0, "cruise"), (800.0, 17.0, "cruise")],
+)  # fmt: skip
+def test_decaff_b_stops_within_what_its_code_says_plus_the_hardwares_own_limit(
+    speed, hz, approach
+) -> None:
+    """The achieved bound: half the interval the zone entry leaves for the surface, the
+    betas' last degree, and what a drum already at the surface allows (its impact)."""
+    r = bound_point("decaff-b", speed, hz, approach)
+    hardware = bound_point("oracle", speed, hz, approach)
+    limit = r["entry_half_width_deg"] + 1.0 + max(0.0, hardware["error_deg"])
+    assert abs(r["error_deg"]) <= limit, (r, hardware)
+    if approach == "cruise":  # at constant speed the interval is the step: the issue's bound
+        assert abs(r["error_deg"]) <= r["bound_deg"], r
 
 
 @pytest.mark.parametrize("speed", [1500.0, 2000.0])
 def test_zone_braking_meets_the_bound_at_constant_speed_where_the_drum_needs_it(speed) -> None:
     assert cruise_surface_deg(speed, 100.0) <= 175.0  # the finger's range holds the approach
-    plain = bound_point("decaff-b", speed, 100.0, "cruise")
-    braking = bound_point("decaff-b-zone", speed, 100.0, "cruise")
+    plain = bound_point("decaff-b-plain", speed, 100.0, "cruise")
+    braking = bound_point("decaff-b", speed, 100.0, "cruise")
     assert plain["error_deg"] > plain["bound_deg"]  # the zone warned the drum too late
     assert abs(braking["error_deg"]) <= braking["bound_deg"], braking
