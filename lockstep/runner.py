@@ -41,7 +41,7 @@ from protocol import HapticConnection
 from shared.device import Device, EndOfInput, SensorReading
 from shared.spec import LINK
 
-__all__ = ["LockstepResult", "LockstepStepper", "Peer", "run_lockstep"]
+__all__ = ["LockstepResult", "LockstepStepper", "Peer", "TraceRecorder", "run_lockstep"]
 
 #: ``peer(report_byte, t_s) -> command byte, bytes, or None``.
 Peer = Callable[[int, float], "int | tuple[int, ...] | None"]
@@ -224,6 +224,62 @@ class LockstepResult:
         return float(np.mean(self.mode == MODE_CODES[mode])) if len(self) else 0.0
 
 
+class TraceRecorder:
+    """Collects one :class:`LockstepResult` cycle by cycle (at most ``capacity`` cycles).
+
+    The one place a cycle becomes a trace row: :func:`run_lockstep` and the hand
+    runner (:mod:`lockstep.hand`, one recorder per finger) both record through it.
+    """
+
+    def __init__(self, capacity: int) -> None:
+        n = capacity
+        self._cols = {
+            k: np.zeros(n)
+            for k in ("t_s", "beta_deg", "beta_dot_deg_s", "drum_deg", "gamma_deg", "duty")
+        }
+        self._ints = {
+            k: np.full(n, -1, dtype=np.int16) for k in ("mode", "report_byte", "command_byte")
+        }
+        self._bools = {k: np.zeros(n, dtype=bool) for k in ("motor_on", "watchdog", "armed")}
+        self._probes: dict[str, list[float]] = collections.defaultdict(list)
+        self._events: list[tuple[float, str]] = []
+        self.count = 0
+
+    def record(self, t_s: float, res: CycleResult, probes: dict[str, float] | None) -> None:
+        """One cycle at ``t_s`` (s): the core's result and the probe's values (or None)."""
+        k = self.count
+        cols, ints, bools = self._cols, self._ints, self._bools
+        if probes is not None:
+            for key, val in probes.items():
+                self._probes[key].append(val)
+        cols["t_s"][k] = res.t_s
+        cols["beta_deg"][k] = res.beta_deg
+        cols["beta_dot_deg_s"][k] = res.beta_dot_deg_s
+        cols["drum_deg"][k] = res.drum_deg
+        cols["gamma_deg"][k] = res.gamma_deg
+        cols["duty"][k] = res.duty
+        ints["mode"][k] = MODE_CODES[res.mode.value]
+        ints["report_byte"][k] = -1 if res.report_byte is None else res.report_byte
+        ints["command_byte"][k] = -1 if res.last_command_byte is None else res.last_command_byte
+        bools["motor_on"][k] = res.command.motor_on
+        bools["watchdog"][k] = res.watchdog
+        bools["armed"][k] = res.armed
+        self._events.extend((t_s, e) for e in res.events)
+        self.count = k + 1
+
+    def result(self, *, invalid_bytes: int = 0, ended_early: str = "") -> LockstepResult:
+        """The trace so far as a :class:`LockstepResult`."""
+        count = self.count
+        trim = {k: v[:count] for k, v in {**self._cols, **self._ints, **self._bools}.items()}
+        return LockstepResult(
+            **trim,
+            probes={k: np.asarray(v[:count]) for k, v in self._probes.items()},
+            events=self._events,
+            invalid_bytes=invalid_bytes,
+            ended_early=ended_early,
+        )
+
+
 def run_lockstep(
     core: HapticCore,
     device: Device,
@@ -259,17 +315,9 @@ def run_lockstep(
         raise ValueError("rate must be > 0 and seconds >= 0")
     n = int(round(seconds * rate))
     dt = 1.0 / rate
-    cols = {
-        k: np.zeros(n)
-        for k in ("t_s", "beta_deg", "beta_dot_deg_s", "drum_deg", "gamma_deg", "duty")
-    }
-    ints = {k: np.full(n, -1, dtype=np.int16) for k in ("mode", "report_byte", "command_byte")}
-    bools = {k: np.zeros(n, dtype=bool) for k in ("motor_on", "watchdog", "armed")}
-    probes: dict[str, list[float]] = collections.defaultdict(list)
-    events: list[tuple[float, str]] = []
+    trace = TraceRecorder(n)
     stepper = LockstepStepper(core, peer, delay_s=delay_s, peer_stalls=peer_stalls)
     ended = ""
-    count = 0
     for k in range(n):
         t = t0_s + k * dt
         try:
@@ -281,34 +329,10 @@ def run_lockstep(
             reading = reading_filter(reading)
         res = stepper.cycle(reading)
         device.write(res.command)
-        if probe is not None:
-            for key, val in probe(device).items():
-                probes[key].append(val)
-        cols["t_s"][k] = res.t_s
-        cols["beta_deg"][k] = res.beta_deg
-        cols["beta_dot_deg_s"][k] = res.beta_dot_deg_s
-        cols["drum_deg"][k] = res.drum_deg
-        cols["gamma_deg"][k] = res.gamma_deg
-        cols["duty"][k] = res.duty
-        ints["mode"][k] = MODE_CODES[res.mode.value]
-        ints["report_byte"][k] = -1 if res.report_byte is None else res.report_byte
-        ints["command_byte"][k] = -1 if res.last_command_byte is None else res.last_command_byte
-        bools["motor_on"][k] = res.command.motor_on
-        bools["watchdog"][k] = res.watchdog
-        bools["armed"][k] = res.armed
-        events.extend((t, e) for e in res.events)
+        trace.record(t, res, probe(device) if probe is not None else None)
         if on_cycle is not None:
             on_cycle(res)
-        count = k + 1
         if stop_on_peer_stop and res.peer_stopped:
             ended = "peer sent STOP"
             break
-    invalid = stepper.invalid_bytes
-    trim = {k: v[:count] for k, v in {**cols, **ints, **bools}.items()}
-    return LockstepResult(
-        **trim,
-        probes={k: np.asarray(v[:count]) for k, v in probes.items()},
-        events=events,
-        invalid_bytes=invalid,
-        ended_early=ended,
-    )
+    return trace.result(invalid_bytes=stepper.invalid_bytes, ended_early=ended)
