@@ -21,6 +21,10 @@ import importlib  # noqa: E402
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "run": ("experiments.run_scene", "run a scene file offline and report JSON"),
     "report": ("experiments.report", "re-run the source's experiments into report/"),
+    "finger-cost": (
+        "experiments.finger_cost",
+        "what each finger costs: rate and accuracy against N fingers and baud",
+    ),
 }
 
 

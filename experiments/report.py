@@ -14,7 +14,9 @@ returning ``title``, ``markdown``, ``figures`` and ``data``):
   integrator against an independent reference, work-precision diagrams,
   scaling (``bench/sim_work_precision.py``; the last full run is reused);
 * ``stability`` — the traditional sampled wall's stability map against the
-  passivity bound and the discrete-map oracle.
+  passivity bound and the discrete-map oracle;
+* ``finger_cost`` — what each finger costs: the exchange rate and each
+  finger's accuracy in a rigid grasp against N fingers and the baud rate.
 
 Writes ``index.md``, ``index.html`` (self-contained but for the PNGs beside
 it) and ``data.json`` (every section's headline numbers) into the output
@@ -43,6 +45,7 @@ SECTIONS: dict[str, str] = {
     "accuracy": "experiments.accuracy",
     "work_precision": "experiments.report_work_precision",
     "stability": "experiments.stability",
+    "finger_cost": "experiments.finger_cost",
 }
 
 REPO = Path(__file__).resolve().parent.parent
