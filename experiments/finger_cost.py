@@ -74,6 +74,8 @@ __all__ = [
     "cost_point",
     "cost_scene",
     "grasp_scripts",
+    "load_data",
+    "readme_markdown",
     "readme_table",
     "run_grasp",
     "summary_rows",
@@ -244,6 +246,19 @@ def run_grid(quick: bool, sweep_options: Any = None) -> list[dict[str, Any]]:
 # -- tables ----------------------------------------------------------------------------
 
 
+def load_data(path: Path = DATA_JSON) -> tuple[list[dict], dict[tuple[int, int], float]]:
+    """The committed full run: its records and the bench frames/s written beside them."""
+    payload = json.loads(Path(path).read_text())
+    bench = {(int(b), int(n)): float(v) for b, n, v in payload.get("bench_frames_per_s", [])}
+    return payload["records"], bench
+
+
+def readme_markdown(path: Path = DATA_JSON) -> str:
+    """The README's cost table, from the committed full run (:data:`DATA_JSON`)."""
+    records, bench = load_data(path)
+    return readme_table(summary_rows(records), bench)
+
+
 def bench_frames_per_s(path: Path = BENCH_JSON) -> dict[tuple[int, int], float]:
     """``{(baud, N): frames/s}`` measured by bench/frame_rate.py ({} if it has not run)."""
     try:
@@ -302,7 +317,11 @@ def readme_table(rows: Sequence[Mapping[str, Any]], bench: Mapping | None = None
     keys = sorted({(r["baud"], r["fingers"]) for r in rows})
     for baud, n in keys:
         first = next(by[(c, baud, n)] for c in CONTROLLERS if (c, baud, n) in by)
-        other = bench.get((baud, n), first["ceiling_hz"])
+        other = (
+            f"{bench[(baud, n)]:.1f}"
+            if (baud, n) in bench
+            else f"{first['ceiling_hz']:.1f}" + (" (ceiling)" if bench else "")
+        )
         cells = []
         for c in CONTROLLERS:
             r = by.get((c, baud, n))
@@ -312,7 +331,7 @@ def readme_table(rows: Sequence[Mapping[str, Any]], bench: Mapping | None = None
                 else f"{_f(r['contact_error_deg'])} / {_f(r['max_penetration_deg'])} / "
                 f"{_f(r['oscillation_deg'], 0)}"
             )
-        rates = f"| {baud} | {n} | {first['exchange_hz']:.1f} | {other:.1f} | "
+        rates = f"| {baud} | {n} | {first['exchange_hz']:.1f} | {other} | "
         out.append(rates + " | ".join(cells) + " |")
     return "\n".join(out) + "\n"
 
@@ -356,7 +375,7 @@ def plot(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
         ("max_penetration_deg", "max penetration, worst finger (deg)"),
         ("oscillation_deg", "oscillation, last 10 reports, worst finger (deg)"),
     )
-    fig, axes = plt.subplots(1, len(metrics), figsize=(15, 4.6))
+    fig, axes = plt.subplots(1, len(metrics), figsize=(17, 4.8))
     bauds = sorted({r["baud"] for r in rows})
     for ax, (key, label) in zip(axes, metrics, strict=True):
         for ctl in CONTROLLERS:
@@ -382,11 +401,13 @@ def plot(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
         ax.set_ylabel(label)
         ax.set_xticks(sorted({r["fingers"] for r in rows}))
         ax.grid(True, alpha=0.3)
-    axes[0].legend(fontsize=7, ncol=1)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="center right", fontsize=8, frameon=False)
     fig.suptitle(
-        "What each finger costs: rigid grasp, paced exchange (lockstep rate from the frame's bytes)"
+        "What each finger costs: a rigid grasp at the paced exchange rate "
+        "(colour: controller, line: baud; DECAFF-A's lines coincide)"
     )
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.0, 0.88, 1.0))
     fig.savefig(path, dpi=90)
     plt.close(fig)
 
@@ -496,7 +517,13 @@ def run_from_args(args: argparse.Namespace) -> int:
     (args.out / "finger_cost.md").write_text(section["markdown"])
     records = section["data"]["records"]
     if args.data is not None:
-        payload = {"quick": bool(args.quick), "version": VERSION, "records": records}
+        bench = [[b, n, v] for (b, n), v in sorted(bench_frames_per_s().items())]
+        payload = {
+            "quick": bool(args.quick),
+            "version": VERSION,
+            "bench_frames_per_s": bench,
+            "records": records,
+        }
         args.data.write_text(json.dumps(payload, indent=1) + "\n")
     if args.readme_figure is not None:
         plot(args.readme_figure, section["data"]["rows"])

@@ -341,8 +341,7 @@ class _HandLoop:
         else:
             hand = HandDisplay([r.model for r in rig.rigs])
             # the handshake the lockstep assumes done before the first cycle
-            hand(self.conn.hello(0.0), 0.0)
-            self.conn.receive_data(hand.connection.data_to_send(), 0.0)
+            self.conn.receive_data(hand(self.conn.hello(0.0), 0.0), 0.0)
             if self.conn.fingers != self.n:
                 raise RuntimeError(f"the hand's handshake agreed {self.conn.fingers} fingers")
             self.display = hand
