@@ -79,8 +79,8 @@ from protocol import (
     exchange_ceiling_hz,
     frame_bytes,
 )
-from protocol._cost import BITS_PER_BYTE
 from shared.device import Device, EndOfInput
+from shared.spec import LINK
 from vr_pc.contact_model import ContactModel, ContactParams, Surface
 from vr_pc.display_peer import DisplayPeer
 
@@ -133,7 +133,7 @@ def hand_wire(fingers: int, baud: float) -> HandWire:
     """The :class:`HandWire` of ``fingers`` (1..5) at ``baud`` (finite, > 0)."""
     ceiling = exchange_ceiling_hz(fingers, baud)  # validates both
     nbytes = frame_bytes(fingers)
-    byte_s = BITS_PER_BYTE / float(baud)
+    byte_s = LINK.bits_per_byte / float(baud)  # 8N1: 10 bits, as exchange_ceiling_hz
     return HandWire(
         fingers, float(baud), byte_s, nbytes, nbytes * byte_s, 2 * nbytes * byte_s, ceiling
     )
@@ -219,6 +219,8 @@ class HandResult:
         exchange_hz: the exchange rate run, Hz (``rate_hz / exchange_every``).
         frames_sent, replies, frames_lost, invalid_bytes, unpaired_replies,
         stale_replies: the haptic connection's counts (N = 1: single bytes).
+        finger_replies: replies handed to each finger's core (a finger's slot
+            that held an old beta gets none).
     """
 
     fingers: tuple[LockstepResult, ...]
@@ -231,6 +233,7 @@ class HandResult:
     invalid_bytes: int
     unpaired_replies: int
     stale_replies: int
+    finger_replies: tuple[int, ...] = ()
 
 
 @dataclass
@@ -334,6 +337,7 @@ class _HandLoop:
         #: bytes on their way back: (arrival time, byte), in order
         self.pending: collections.deque[tuple[float, int]] = collections.deque()
         self.last_beta = [0] * self.n
+        self.finger_replies = [0] * self.n
         #: frame sequence number -> which fingers' slots held an old beta
         self.stale: dict[int, tuple[bool, ...]] = {}
         if self.n == 1:
@@ -370,11 +374,14 @@ class _HandLoop:
         valid_before = conn.stats.valid
         events = conn.receive_data(bytes(due), t) if (due or conn.buffered) else []
         for ev in events:
+            if isinstance(ev, Reply):
+                self.finger_replies[0] += 1
             if isinstance(ev, FrameReply):
                 stale = self.stale.get(ev.seq, ())
                 for i, (cmd, beta) in enumerate(zip(ev.commands, ev.betas_deg, strict=True)):
                     if not (stale and stale[i]):
                         per[i].append(Reply(cmd, beta, ev.sent_s))
+                        self.finger_replies[i] += 1
             elif isinstance(ev, AnnouncementFrame):
                 for i, msg in enumerate(ev.messages):
                     per[i].append(Announcement(msg))
@@ -455,4 +462,5 @@ class _HandLoop:
             invalid_bytes=invalid,
             unpaired_replies=st.unpaired_replies,
             stale_replies=st.stale_replies,
+            finger_replies=tuple(self.finger_replies),
         )

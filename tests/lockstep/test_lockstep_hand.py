@@ -203,6 +203,14 @@ def test_one_fingers_sensor_fault_sends_it_safe_alone_and_the_others_run_on_unch
     broken = faulty.fingers[1]
     after = broken.t_s >= 0.3
     assert (broken.mode[after] == 3).all()  # safe from its first invalid reading on
+    # and no reply reached it since (the replies in its old slot were withheld): it got
+    # the replies to the frames sent before 0.3 s only, the others every one
+    every, rt = faulty.exchange_every, faulty.wire.round_trip_s
+    before = len(range(0, 300, every))
+    assert clean.finger_replies == (faulty.replies,) * 3
+    assert faulty.finger_replies[0] == faulty.finger_replies[2] == faulty.replies
+    assert faulty.finger_replies[1] == before
+    assert faulty.replies == len(range(0, math.floor((1.0 - rt) * 1000) + 1, every))
     assert not (clean.fingers[1].mode[after] == 3).any()
     np.testing.assert_array_equal(broken.mode[~after], clean.fingers[1].mode[~after])
     assert faulty.frames_lost == 0 and faulty.invalid_bytes == 0
