@@ -218,7 +218,8 @@ class HandResult:
         exchange_every: loop cycles between exchanges.
         exchange_hz: the exchange rate run, Hz (``rate_hz / exchange_every``).
         frames_sent, replies, frames_lost, invalid_bytes, unpaired_replies,
-        stale_replies: the haptic connection's counts (N = 1: single bytes).
+        stale_replies: the haptic connection's counts (``frames_sent``: report
+            and announcement frames; N = 1: the betas sent, single bytes).
         finger_replies: replies handed to each finger's core (a finger's slot
             that held an old beta gets none).
     """
