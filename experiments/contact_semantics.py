@@ -470,6 +470,17 @@ def measure_accuracy_rigid() -> list[dict]:
     return rows
 
 
+def code_limit_deg(row: dict, oracle: dict) -> float:
+    """The bound DECAFF-B achieves: what its one-bit code can say, plus the hardware's own limit.
+
+    Half the interval the zone entry leaves for the surface (``entry_half_width_deg``;
+    ``beta' T / 2`` at constant speed, wider for a finger still accelerating across the
+    entry), the betas' last whole degree, and the overshoot of a drum already held at the
+    surface (``oracle``: the finger's momentum into the drum; 1.4 deg at 2000 deg/s).
+    """
+    return row["entry_half_width_deg"] + 1.0 + max(0.0, oracle["error_deg"])
+
+
 def bound_table(after: list[dict], before: list[dict], approach: str = "rest") -> str:
     """DECAFF-B's contact error against its bound, one approach, with the other laws beside.
 
@@ -479,10 +490,10 @@ def bound_table(after: list[dict], before: list[dict], approach: str = "rest") -
     old = {key(r): r for r in before}
     new = {key(r): r for r in after}
     lines = [
-        "| beta' deg/s | S Hz | beta'T deg | bound deg | entry half-width deg | fixed zone "
-        "| DECAFF-B unshaped | **DECAFF-B** | + zone braking | drum at surface "
+        "| beta' deg/s | S Hz | beta'T deg | bound deg | entry half-width deg | code's limit deg "
+        "| fixed zone | DECAFF-B unshaped | plain speed zone | **DECAFF-B** | drum at surface "
         "| traditional (arrives at deg/s) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for v in BOUND_SPEEDS:
         for hz in BOUND_HZ:
@@ -499,13 +510,15 @@ def bound_table(after: list[dict], before: list[dict], approach: str = "rest") -
 
             ob = old.get(("decaff-b", "rest", v, hz)) if approach == "rest" else None
             t = new[("traditional", approach, v, hz)]
+            oracle = new[("oracle", approach, v, hz)]
             hw = b.get("entry_half_width_deg")
+            limit = "-" if hw is None else format(code_limit_deg(b, oracle), ".1f")
             lines.append(
                 f"| {v:g} | {hz:g} | {b['step_deg']:.1f} | {b['bound_deg']:.1f} | "
-                f"{'-' if hw is None else format(hw, '.1f')} | "
+                f"{'-' if hw is None else format(hw, '.1f')} | {limit} | "
                 f"{'-' if ob is None else format(ob['error_deg'], '+.1f')} | "
-                f"{err('decaff-b-unshaped')} | **{err('decaff-b')}** | {err('decaff-b-zone')} | "
-                f"{new[('oracle', approach, v, hz)]['error_deg']:+.1f} | "
+                f"{err('decaff-b-unshaped')} | {err('decaff-b-plain')} | **{err('decaff-b')}** | "
+                f"{oracle['error_deg']:+.1f} | "
                 f"{t['error_deg']:+.1f} ({t['arrival_deg_s']:.0f}) |"
             )
     return "\n".join(lines)

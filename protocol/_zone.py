@@ -33,14 +33,16 @@ at constant speed ``step`` varies by the 1-deg rounding, so the bound is
 ``beta' T / 2 + 1`` deg (plus the 1-deg rounding of the betas themselves
 when measured on the true finger).
 
-The drum's braking (``brake_deg``, off by default): a drum moving ahead of
+The drum's braking (``brake_deg``; 0 here, haptic_pc's DECAFF-B default
+sets it): a drum moving ahead of
 the finger at the finger's speed ``v`` needs ``v**2 / a`` of the finger's
 travel to stop and be there first (``a``: its force limit over its mass).
 The speed zone leaves ``step + 1`` ahead of the entry; with ``brake_deg =
 a * T**2`` the depth is at least ``step + 1 + step**2 / brake_deg``
 (:func:`braking_gap_deg`), which is deeper than the plain speed zone only
 when ``step > a T**2``, i.e. ``beta' > a T``. Both machines need the same
-``brake_deg``, so the display must know the exchange period.
+``brake_deg``, so the display must know the exchange period: haptic_pc
+announces it in whole ms in the handshake (:func:`protocol.period_codes`).
 """
 
 from __future__ import annotations
