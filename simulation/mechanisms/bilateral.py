@@ -19,6 +19,16 @@ Defaults: the finger's values (hand 100 N/m and 2 N s/m; stop carrier
 prismatic ``d = 5 mm``, ``D_x = 40 mm``; the revolute joint is the same
 hardware on a 0.08 m lever (each value times r^2: kg m^2, N m/rad,
 N m s/rad; forces times r: N m), ``delta = 5 deg``, ``theta = 40 deg``.
+
+**The brake** (a device parameter, our choice; the source names the idea,
+not a part): a holding force of 50 N at the stop, five times the motor's
+10 N. That is a small spring-applied electromagnetic brake of 0.5 N m on
+the drive's 10 mm pulley (the motor's 10 N is 0.1 N m there): the source's
+point, very high rigid forces without a bigger motor, and a brake fails
+safe (it can only hold, never push). Its spring 2e5 N/m (the cable and
+brake pad in series: twice the contact's 1e5 N/m, 28 times the servo's
+7142 N/m) and 20 N s/m; on the revolute lever, times r^2 (and r for the
+force), as the rest.
 """
 
 from __future__ import annotations
@@ -43,6 +53,9 @@ _TIP = {
     "friction_damping": 0.5,
     "contact_stiffness": 1e5,
     "contact_damping": 20.0,
+    "brake_stiffness": 2e5,
+    "brake_damping": 20.0,
+    "brake_hold_force": 50.0,
 }
 
 
@@ -70,6 +83,7 @@ def revolute_params(
             f"revolute joint needs theta > 2 delta, got delta={delta_rad!r}, theta={theta_rad!r}"
         )
     r2 = lever_m * lever_m
-    values = {k: v * (lever_m if k == "force_max" else r2) for k, v in _TIP.items()}
+    forces = ("force_max", "brake_hold_force")
+    values = {k: v * (lever_m if k in forces else r2) for k, v in _TIP.items()}
     values.update(joint)
     return JointParams(unit="rad", lower_face=delta_rad, upper_face=theta_rad - delta_rad, **values)

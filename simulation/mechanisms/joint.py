@@ -27,8 +27,17 @@ Bodies (state ``(x_link, v_link, x_carrier, v_carrier)``):
   (the finger's contact law: the damper may pull for the instant before
   separation).
 
+* the **brake** (the source's motor brake, engaged by the owner): while
+  engaged the servo is off and the carrier is held by the brake's spring
+  ``brake_stiffness``, ``brake_damping`` toward where it was when the brake
+  closed; when the brake's force exceeds ``brake_hold_force`` the brake
+  slips (located on the exact solution: it opens, the servo takes over, and
+  ``brake_slips`` counts it);
+* a **link force** (``set_link_force``, held): a motor acting on the link
+  directly, the traditional baseline's actuator.
+
 Modes: contact none / lower / upper, times servo linear / saturated high /
-low; each mode is linear with held inputs, so each piece is exact (matrix
+low or braked; each mode is linear with held inputs, so each piece is exact (matrix
 exponential) and its end is located on the exact solution. Energy: stored
 (kinetic + contact spring + hand and servo springs about the origin) change
 minus the work of the held inputs plus the exact dissipation integral; the
@@ -51,6 +60,8 @@ XL, VL, XC, VC = 0, 1, 2, 3
 #: zero-length switches in a row before one is held for the rest of the
 #: segment (the finger world's sticking rule).
 MAX_ZERO_LENGTH_SWITCHES = 4
+#: the servo state while the brake holds the carrier (servo off).
+BRAKED = 2
 
 
 @dataclass(frozen=True, slots=True)
@@ -74,6 +85,11 @@ class JointParams:
     contact_damping: float
     lower_face: float
     upper_face: float
+    #: the brake's spring and damper (N/m, N s/m or N m/rad, N m s/rad) and
+    #: its holding force (N or N m): see :mod:`.bilateral` for the values.
+    brake_stiffness: float = 2e5
+    brake_damping: float = 20.0
+    brake_hold_force: float = 50.0
 
     def __post_init__(self) -> None:
         if self.unit not in ("m", "rad"):
@@ -85,11 +101,19 @@ class JointParams:
             "servo_stiffness",
             "force_max",
             "contact_stiffness",
+            "brake_stiffness",
+            "brake_hold_force",
         ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f"JointParams.{name} must be positive and finite, got {v!r}")
-        for name in ("hand_damping", "servo_damping", "friction_damping", "contact_damping"):
+        for name in (
+            "hand_damping",
+            "servo_damping",
+            "friction_damping",
+            "contact_damping",
+            "brake_damping",
+        ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"JointParams.{name} must be >= 0 and finite, got {v!r}")
@@ -104,7 +128,7 @@ class JointParams:
 
 def _build_mode(p: JointParams, contact: int, sigma: int) -> LinearMode:
     """The linear mode for contact (0 none, -1 lower, +1 upper) and servo
-    saturation ``sigma`` (0 linear, +-1 saturated)."""
+    state ``sigma`` (0 linear, +-1 saturated, :data:`BRAKED`: the brake holds)."""
     m = (p.link_mass, p.carrier_mass)
     k = np.zeros((2, 2))
     c = np.zeros((2, 2))
@@ -114,6 +138,9 @@ def _build_mode(p: JointParams, contact: int, sigma: int) -> LinearMode:
     if sigma == 0:
         k[1, 1] += p.servo_stiffness
         c[1, 1] += p.servo_damping
+    elif sigma == BRAKED:
+        k[1, 1] += p.brake_stiffness
+        c[1, 1] += p.brake_damping
     if contact:
         for mat, val in ((k, p.contact_stiffness), (c, p.contact_damping)):
             mat[0, 0] += val
@@ -135,7 +162,8 @@ class BilateralJoint:
     Counters: ``n_events``, ``contacts_lower``, ``contacts_upper``,
     ``sticks``; energy (J): ``energy_injected``, ``energy_worst_piece``,
     ``work_external``, ``work_exchanged`` (sum of |work| per piece),
-    ``dissipated``. ``first_contact`` is ``(time_s, x_link, "lower"|"upper")``
+    ``dissipated``; ``brake_slips`` (the brake's holding force exceeded).
+    ``first_contact`` is ``(time_s, x_link, "lower"|"upper")``
     of the first contact, or None.
     """
 
@@ -157,6 +185,9 @@ class BilateralJoint:
         self.s: tuple[float, ...] = (float(x_link), 0.0, float(xc), 0.0)
         self.hand = (float(x_link), 0.0)
         self.target = float(xc)
+        self.link_force = 0.0
+        self.brake_anchor: float | None = None
+        self.brake_slips = 0
         self.n_events = 0
         self.contacts_lower = 0
         self.contacts_upper = 0
@@ -186,8 +217,39 @@ class BilateralJoint:
         if not math.isfinite(g):
             raise ValueError(f"carrier target must be finite, got {g!r}")
         self.target = float(g)
-        self.sigma = self._sigma_from_state()
+        if self.sigma != BRAKED:
+            self.sigma = self._sigma_from_state()
         self._refresh()
+
+    def set_link_force(self, f: float) -> None:
+        """A force (or torque) on the link from a motor acting on it directly
+        (held; + toward higher coordinates): the traditional baseline."""
+        if not math.isfinite(f):
+            raise ValueError(f"link force must be finite, got {f!r}")
+        self.link_force = float(f)
+        self._refresh()
+
+    @property
+    def braked(self) -> bool:
+        return self.sigma == BRAKED
+
+    def set_brake(self, engaged: bool) -> None:
+        """Close the brake (the carrier held where it is now, servo off) or open
+        it (the servo resumes toward its target)."""
+        if engaged and self.sigma != BRAKED:
+            self.brake_anchor = self.s[XC]
+            self.sigma = BRAKED
+        elif not engaged and self.sigma == BRAKED:
+            self.brake_anchor = None
+            self.sigma = self._sigma_from_state()
+        self._refresh()
+
+    def brake_force(self) -> float:
+        """The brake's force on the carrier (0 when open)."""
+        if self.sigma != BRAKED or self.brake_anchor is None:
+            return 0.0
+        p = self.params
+        return p.brake_stiffness * (self.brake_anchor - self.s[XC]) - p.brake_damping * self.s[VC]
 
     # ------------------------------------------------------------ state
     @property
@@ -224,6 +286,8 @@ class BilateralJoint:
         e += 0.5 * p.hand_stiffness * (xl - self.hand[0]) ** 2
         if self.sigma == 0:
             e += 0.5 * p.servo_stiffness * (xc - self.target) ** 2
+        elif self.sigma == BRAKED and self.brake_anchor is not None:
+            e += 0.5 * p.brake_stiffness * (xc - self.brake_anchor) ** 2
         pen = self.penetration()
         return e + 0.5 * p.contact_stiffness * pen * pen
 
@@ -256,9 +320,12 @@ class BilateralJoint:
         p = self.params
         mode = self._mode()
         self._m = mode
-        f_link = p.hand_stiffness * self.hand[0] + p.hand_damping * self.hand[1]
+        f_link = p.hand_stiffness * self.hand[0] + p.hand_damping * self.hand[1] + self.link_force
         if self.sigma == 0:
             f_carrier = p.servo_stiffness * self.target
+        elif self.sigma == BRAKED:
+            assert self.brake_anchor is not None
+            f_carrier = p.brake_stiffness * self.brake_anchor
         else:
             f_carrier = self.sigma * p.force_max
         fns: list[SwitchFn] = []
@@ -274,7 +341,13 @@ class BilateralJoint:
         else:
             fns.append(make_switch("lower", (-1, 0, 1, 0), p.lower_face, mode))
             fns.append(make_switch("upper", (1, 0, -1, 0), -p.upper_face, mode))
-        if self.sigma == 0:
+        if self.sigma == BRAKED:
+            kb, cb, fh = p.brake_stiffness, p.brake_damping, p.brake_hold_force
+            a = self.brake_anchor
+            assert a is not None
+            fns.append(make_switch("slip", (0, 0, -kb, -cb), kb * a - fh, mode))
+            fns.append(make_switch("slip", (0, 0, kb, cb), -fh - kb * a, mode))
+        elif self.sigma == 0:
             fns.append(make_switch("sat+", (0, 0, -ks, -bs), ks * g - fm, mode))
             fns.append(make_switch("sat-", (0, 0, ks, bs), -fm - ks * g, mode))
         elif self.sigma > 0:
@@ -297,6 +370,10 @@ class BilateralJoint:
             self.sigma = 1
         elif tag == "sat-":
             self.sigma = -1
+        elif tag == "slip":  # the brake lets go: the servo takes the carrier
+            self.brake_slips += 1
+            self.brake_anchor = None
+            self.sigma = self._sigma_from_state()
         else:
             self.sigma = 0
         if tag in ("lower", "upper") and self.first_contact is None:
