@@ -45,10 +45,31 @@ control with duty ``force_pct / 100``, pushing against the motion
 
 **Brake** (the source: engage only under the pre-contact freeze and once
 the carrier has settled, ``|gamma(t) - gamma(t-1)| < epsilon``): engaged
-while latched, not in force control, and the measured carrier moved less
-than ``brake_epsilon`` since the last cycle; released the cycle the latch
-releases or force control begins. With the brake on, the stop holds up to
-the brake's holding force (a device parameter) without motor torque.
+while all of these hold, released the first cycle one fails:
+
+* latched (the pre-contact freeze) and the target the same as last cycle
+  (a new pre-contact, a new latch or a released one, opens it);
+* not in force control (soft contact needs the motor);
+* settled: the measured carrier moved less than ``brake_epsilon`` since the
+  last cycle;
+* the link not leaving the latched stop: moving away from it by more than
+  ``brake_epsilon`` in the cycle while off its face by more than
+  ``brake_epsilon`` (the stop may have to follow soon; a bounce on the face
+  does not count).
+
+A press that grows faster than ``brake_epsilon`` times the servo's
+stiffness per cycle keeps the carrier moving, so the brake closes only
+once the contact has settled: it holds what it caught, and a press started
+on an open brake is the motor's alone.
+
+With the brake on, the stop holds up to the brake's holding force (a device
+parameter, :mod:`simulation.mechanisms.bilateral`) without motor torque.
+
+**Traditional per joint** (:class:`TraditionalJoint`, the baseline): no
+pre-contact; the motor acts on the link directly and pushes only after
+penetration, ``F = K depth + B depth'`` against it (the damper never pulls),
+capped at ``force_max``; the depth is the display's, per direction, as
+sampled (its rate by differencing the samples the law is given).
 
 Input checks: a non-finite link or carrier position raises ``ValueError``
 (a sensor fault is the safety layer's business); a non-finite distance is
@@ -67,6 +88,9 @@ __all__ = [
     "BilateralConfig",
     "BilateralDecaffA",
     "BilateralDecaffB",
+    "TraditionalCommand",
+    "TraditionalConfig",
+    "TraditionalJoint",
 ]
 
 
@@ -150,6 +174,9 @@ class _Bilateral:
         self.direction = 1
         self._x_prev: float | None = None
         self._carrier_prev: float | None = None
+        self._target_prev: float | None = None
+        #: the link's displacement in the last cycle (joint units).
+        self.step_dx = 0.0
         self.latch: float | None = None
         #: the direction the latch was taken in (its stop).
         self.latch_dir = 1
@@ -167,8 +194,10 @@ class _Bilateral:
         if not (math.isfinite(dt_s) and dt_s > 0.0):
             raise ValueError(f"dt_s must be positive and finite, got {dt_s!r}")
         reversed_ = False
+        self.step_dx = 0.0
         if self._x_prev is not None:
             dx = x - self._x_prev
+            self.step_dx = dx
             self.velocity = dx / dt_s
             if dx != 0.0:
                 new = 1 if dx > 0.0 else -1
@@ -214,7 +243,18 @@ class _Bilateral:
             self.latch_dir = self.direction
         return self.latch
 
-    def _command(self, target: float, carrier: float, force_pct: float) -> BilateralCommand:
+    def _leaving(self, x: float) -> bool:
+        """The link moves away from the latched stop by more than epsilon in the
+        cycle, off its face by more than epsilon (a bounce on it is not)."""
+        c = self.config
+        assert self.latch is not None
+        face = self.latch + (c.upper_face if self.latch_dir > 0 else c.lower_face)
+        off = self.latch_dir * (face - x)
+        return self.step_dx * self.latch_dir < -c.brake_epsilon and off > c.brake_epsilon
+
+    def _command(
+        self, target: float, carrier: float, force_pct: float, x: float
+    ) -> BilateralCommand:
         c = self.config
         if c.carrier_limits is not None:
             target = min(max(target, c.carrier_limits[0]), c.carrier_limits[1])
@@ -224,8 +264,11 @@ class _Bilateral:
         settled = self._carrier_prev is not None and abs(carrier - self._carrier_prev) < (
             c.brake_epsilon
         )
+        frozen = self.latch is not None and target == self._target_prev
+        away = self.latch is not None and self._leaving(x)
         self._carrier_prev = carrier
-        brake = self.latch is not None and not soft and settled
+        self._target_prev = target
+        brake = frozen and not soft and settled and not away
         return BilateralCommand(
             target=target,
             mode="force" if soft else "position",
@@ -263,13 +306,15 @@ class BilateralDecaffA(_Bilateral):
         # to its surface exceeds alpha_star, unless an object on the other
         # side is nearer than the other stop.
         self._back_away(
-            lambda: self._alpha[self.latch_dir] > c.alpha_star
-            or self._alpha[self.direction] < self._gap(x)
+            lambda: (
+                self._alpha[self.latch_dir] > c.alpha_star
+                or self._alpha[self.direction] < self._gap(x)
+            )
         )
         alpha = min(self._alpha[self.direction], c.lead_cap)
         free = alpha > c.alpha_star and (self.latch is None or not (0.0 < force_pct))
         target = self._target(x, free, alpha, lambda: alpha)
-        return self._command(target, carrier, force_pct)
+        return self._command(target, carrier, force_pct, x)
 
 
 class BilateralDecaffB(_Bilateral):
@@ -300,4 +345,61 @@ class BilateralDecaffB(_Bilateral):
             return min(max(lead, 0.0), c.lead_cap)
 
         target = self._target(x, free, c.lead_cap, entry_lead)
-        return self._command(target, carrier, force_pct)
+        return self._command(target, carrier, force_pct, x)
+
+
+@dataclass(frozen=True, slots=True)
+class TraditionalConfig:
+    """The traditional baseline of one joint (its own units: N/m, N s/m, N or
+    N m/rad, N m s/rad, N m)."""
+
+    stiffness: float
+    damping: float
+    force_max: float
+
+    def __post_init__(self) -> None:
+        for name in ("stiffness", "damping", "force_max"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"TraditionalConfig.{name} must be finite and >= 0, got {v!r}")
+        if self.force_max <= 0.0:
+            raise ValueError("TraditionalConfig.force_max must be > 0")
+
+
+@dataclass(frozen=True, slots=True)
+class TraditionalCommand:
+    """One cycle's link force (+ toward higher coordinates), finite and within
+    ``+-force_max``; ``saturated`` when the cap applied."""
+
+    force: float
+    saturated: bool
+
+
+class TraditionalJoint:
+    """Traditional control per joint: ``step(depth_upper, depth_lower, dt_s)``
+    with the penetration past a surface on each side (>= 0 inside, <= 0 or
+    ``inf``-free outside; NaN keeps the previous value)."""
+
+    def __init__(self, config: TraditionalConfig) -> None:
+        self.config = config
+        self._depth = {1: 0.0, -1: 0.0}
+        self._prev: dict[int, float] = {}
+
+    def step(
+        self, depth_upper: float, depth_lower: float, dt_s: float = 1e-3
+    ) -> TraditionalCommand:
+        if not (math.isfinite(dt_s) and dt_s > 0.0):
+            raise ValueError(f"dt_s must be positive and finite, got {dt_s!r}")
+        c = self.config
+        force = 0.0
+        for side, depth in ((1, depth_upper), (-1, depth_lower)):
+            if not math.isnan(depth):
+                self._depth[side] = depth if math.isfinite(depth) else -1.0
+            d = max(0.0, self._depth[side])
+            rate = (d - self._prev[side]) / dt_s if side in self._prev else 0.0
+            self._prev[side] = d
+            if d > 0.0:  # force only after penetration; the damper never pulls
+                push = max(0.0, c.stiffness * d + c.damping * rate)
+                force -= side * push
+        capped = min(max(force, -c.force_max), c.force_max)
+        return TraditionalCommand(force=capped, saturated=capped != force)
