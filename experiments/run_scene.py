@@ -14,6 +14,11 @@ haptic_pc controller with vr_pc's display in the loop is a lockstep run
 (``lockstep.build_lockstep`` with the scene's device, ``rig.run``), not a
 scene controller.
 
+A scene whose ``[scene]`` names a ``mechanism`` is a multi-DOF scene
+(``scenes/multidof_*.toml``): :mod:`experiments.multidof_scene` loads and
+runs it, with these keys and the tip's ``contact_error_mm``,
+``max_penetration_mm`` and ``oscillation_mm``.
+
 JSON keys: ``peak_penetration_deg`` (true peak between samples, past the
 surface, >= 0), ``contact_error_deg`` (first-contact position minus surface;
 null without contact), ``oscillation_deg`` (max - min of the last 10 finger
@@ -150,12 +155,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run_from_args(args: argparse.Namespace) -> int:
+    from .multidof_scene import is_multidof, load_multidof, run_multidof
+
+    multidof = is_multidof(args.scene)
     try:
-        scene = load_scene(args.scene, args.overrides)
+        scene = (load_multidof if multidof else load_scene)(args.scene, args.overrides)
     except SceneError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    report = run_scene(scene)
+    report = run_multidof(scene) if multidof else run_scene(scene)  # type: ignore[arg-type]
     text = json.dumps(report, indent=2)
     if args.json_out is not None:
         args.json_out.parent.mkdir(parents=True, exist_ok=True)

@@ -25,10 +25,8 @@ DECAFF-B's zones about the tip ``p``: the bounding cube of dimensions
 ``(2dx, 2dy, 2dz)`` (:func:`cube_zone_hit`) and the bounding sphere of
 radius ``r = (dx^2 + dy^2 + dz^2)^0.5`` (:func:`sphere_zone_hit`). The cube
 with half-sides ``r`` contains the sphere of radius ``r``, so a sphere hit
-implies that cube's hit. Per joint, :func:`cube_zone_flags` splits the cube
-into the half on each side of each axis (``x >= p_x`` and ``x <= p_x``,
-full width on the other axes): the flag a bilateral DECAFF-B joint needs in
-each direction.
+implies that cube's hit (per joint, :mod:`kinematics.joint_precontact` adds
+the direction).
 """
 
 from __future__ import annotations
@@ -42,7 +40,6 @@ __all__ = [
     "Plane",
     "Shape",
     "axis_precontact_m",
-    "cube_zone_flags",
     "cube_zone_hit",
     "nearest",
     "sphere_zone_hit",
@@ -75,6 +72,7 @@ class Shape(Protocol):
     def displacement_m(self, p: Vec3) -> Vec3: ...
     def ray_distance_m(self, p: Vec3, axis: int, sign: int) -> float: ...
     def intersects_aabb(self, lo: Vec3, hi: Vec3) -> bool: ...
+    def outward_normal(self, p: Vec3) -> Vec3: ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -98,6 +96,11 @@ class Plane:
         x = _vec("p", p)
         n, c = self.normal, self.point_m
         return (x[0] - c[0]) * n[0] + (x[1] - c[1]) * n[1] + (x[2] - c[2]) * n[2]
+
+    def outward_normal(self, p: Vec3) -> Vec3:
+        """The unit normal toward free space at the surface point nearest ``p``."""
+        _vec("p", p)
+        return self.normal
 
     def displacement_m(self, p: Vec3) -> Vec3:
         s = self.signed_distance_m(p)
@@ -162,6 +165,21 @@ class Box:
         i = max(range(3), key=lambda k: q[k])
         out = [0.0, 0.0, 0.0]
         out[i] = (hi[i] - x[i]) if x[i] >= self.center_m[i] else (lo[i] - x[i])
+        return (out[0], out[1], out[2])
+
+    def outward_normal(self, p: Vec3) -> Vec3:
+        """The unit normal toward free space at the surface point nearest ``p``
+        (outside off a face: the direction from that point to ``p``; inside:
+        the nearest face's normal)."""
+        x = _vec("p", p)
+        d = self.displacement_m(x)
+        length = math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
+        if max(self._q(x)) > 0.0 and length > 0.0:
+            return (-d[0] / length, -d[1] / length, -d[2] / length)
+        q = self._q(x)
+        i = max(range(3), key=lambda k: q[k])
+        out = [0.0, 0.0, 0.0]
+        out[i] = 1.0 if x[i] >= self.center_m[i] else -1.0
         return (out[0], out[1], out[2])
 
     def ray_distance_m(self, p: Vec3, axis: int, sign: int) -> float:
@@ -229,24 +247,3 @@ def sphere_zone_hit(shapes: tuple[Shape, ...] | list[Shape], p: Vec3, radius_m: 
     if not (math.isfinite(radius_m) and radius_m >= 0.0):
         raise ValueError(f"radius_m must be finite and >= 0, got {radius_m!r}")
     return any(s.signed_distance_m(p) <= radius_m for s in shapes)
-
-
-def cube_zone_flags(
-    shapes: tuple[Shape, ...] | list[Shape], p: Vec3, half_m: Vec3
-) -> tuple[tuple[bool, bool], tuple[bool, bool], tuple[bool, bool]]:
-    """Per axis ``(upper, lower)``: any shape meets the half of the bounding
-    cube on that side (``x_i`` from ``p_i`` to ``p_i +- half_i``, the full
-    cube's width on the other two axes): DECAFF-B's flag per direction."""
-    x = _vec("p", p)
-    h = _zone_sides("half_m", half_m)
-    lo = [x[k] - h[k] for k in range(3)]
-    hi = [x[k] + h[k] for k in range(3)]
-    flags = []
-    for i in range(3):
-        up_lo, dn_hi = list(lo), list(hi)
-        up_lo[i] = x[i]
-        dn_hi[i] = x[i]
-        upper = any(s.intersects_aabb(tuple(up_lo), tuple(hi)) for s in shapes)  # type: ignore[arg-type]
-        lower = any(s.intersects_aabb(tuple(lo), tuple(dn_hi)) for s in shapes)  # type: ignore[arg-type]
-        flags.append((upper, lower))
-    return (flags[0], flags[1], flags[2])

@@ -27,7 +27,12 @@ absolute):
   function of time), applied through ``J^T``;
 * per joint, two one-sided contact stops (``stop_stiffness``,
   ``stop_damping``) at angles set by the owner (``+-inf``: none) -- the
-  contact discs of eqs. 5.12, 5.13 held where a controller put them.
+  contact discs of eqs. 5.12, 5.13 held where a controller put them; the
+  owner may change a joint's stop stiffness (``set_stop_stiffness``: the
+  disc's servo in series with the contact, or the brake), the stored
+  energy that changes counted as the stops' work;
+* motor torques on the joints (``set_motor_torque``, held): the traditional
+  baseline's actuators, their work integrated alongside.
 
 Error bound (stated, and verified by ``tests/mechanisms/test_rrr_dynamics.py``):
 with the defaults ``rtol = 1e-10``, ``atol = 1e-12``, over a 0.4 s trial with
@@ -183,7 +188,9 @@ class RRRArmDynamics:
         #: switches in a row hold the mode for the rest of the segment).
         self.max_step_s = max_step_s
         self.t_s = 0.0
-        self.y = np.array(y + [0.0, 0.0])  # q, q', work by the hand, dissipated
+        self.y = np.array(y + [0.0, 0.0, 0.0])  # q, q', hand work, dissipated, motor work
+        self.motor_torque = np.zeros(3)
+        self.stop_k = np.full(3, params.stop_stiffness_n_m_per_rad)
         tip = forward(params.arm, tuple(y[:3]))
         self._intent: Intent = lambda t, tip=tip: (tip, (0.0, 0.0, 0.0))
         self.lower = np.full(3, -np.inf)
@@ -201,6 +208,30 @@ class RRRArmDynamics:
     # ------------------------------------------------------------ inputs
     def set_intent(self, fn: Intent) -> None:
         self._intent = fn
+
+    def set_motor_torque(self, tau: Vec3) -> None:
+        """Joint torques from motors acting on the joints (N m, held)."""
+        t = np.array([float(v) for v in tau])
+        if t.shape != (3,) or not np.all(np.isfinite(t)):
+            raise ValueError(f"motor torque: three finite values (N m), got {tau!r}")
+        self.motor_torque = t
+
+    def set_stop_stiffness(self, k: Vec3) -> None:
+        """Each joint's stop stiffness (N m/rad, > 0); a change under contact
+        moves stored energy, counted in ``work_stops``."""
+        kk = np.array([float(v) for v in k])
+        if kk.shape != (3,) or not np.all(np.isfinite(kk)) or np.any(kk <= 0.0):
+            raise ValueError(f"stop stiffness: three positive values (N m/rad), got {k!r}")
+        before = self._stop_energy()
+        self.stop_k = kk
+        self.work_stops += self._stop_energy() - before
+
+    def stop_torque(self) -> np.ndarray:
+        """The stops' spring torque on each joint (N m; + toward higher angles)."""
+        q = self.y[:3]
+        lo = np.where(np.isfinite(self.lower), np.maximum(0.0, self.lower - q), 0.0)
+        hi = np.where(np.isfinite(self.upper), np.maximum(0.0, q - self.upper), 0.0)
+        return self.stop_k * (lo - hi)
 
     def set_stops(self, lower: Vec3, upper: Vec3) -> None:
         lo = np.array([float(v) for v in lower])
@@ -236,7 +267,7 @@ class RRRArmDynamics:
         q = self.y[:3]
         pen = np.maximum(0.0, np.maximum(self.lower - q, q - self.upper))
         pen = np.where(np.isfinite(pen), pen, 0.0)
-        return 0.5 * self.params.stop_stiffness_n_m_per_rad * float(pen @ pen)
+        return 0.5 * float(self.stop_k @ (pen * pen))
 
     def arm_energy(self) -> float:
         """Kinetic + gravitational + stop spring energy (J)."""
@@ -246,8 +277,12 @@ class RRRArmDynamics:
 
     def energy_imbalance(self) -> float:
         """Energy the integrator added (J): arm energy change - hand work -
-        stop work + dissipated."""
-        return self.arm_energy() - self._e0 - self.y[6] - self.work_stops + self.y[7]
+        motor work - stop work + dissipated."""
+        return self.arm_energy() - self._e0 - self.y[6] - self.y[8] - self.work_stops + self.y[7]
+
+    @property
+    def work_motor(self) -> float:
+        return float(self.y[8])
 
     @property
     def work_hand(self) -> float:
@@ -274,12 +309,12 @@ class RRRArmDynamics:
             np.asarray(vh) - v
         )
         b = np.asarray(p.joint_damping_n_m_s_per_rad)
-        tau = j.T @ f_hand - b * qd
+        tau = j.T @ f_hand - b * qd + self.motor_torque
         diss = float(b @ (qd * qd))
         if self.contact.any():
             pen = self._penetration(q)
             pen_d = np.where(self.contact < 0, -qd, np.where(self.contact > 0, qd, 0.0))
-            f_stop = p.stop_stiffness_n_m_per_rad * pen + p.stop_damping_n_m_s_per_rad * pen_d
+            f_stop = self.stop_k * pen + p.stop_damping_n_m_s_per_rad * pen_d
             tau = tau + np.where(self.contact < 0, f_stop, np.where(self.contact > 0, -f_stop, 0.0))
             diss += p.stop_damping_n_m_s_per_rad * float(pen_d @ pen_d)
         if p.gravity_m_s2:
@@ -294,11 +329,12 @@ class RRRArmDynamics:
                 ]
             )
         qdd = np.linalg.solve(m, tau - h)
-        out = np.empty(8)
+        out = np.empty(9)
         out[:3] = qd
         out[3:6] = qdd
         out[6] = float(f_hand @ v)
         out[7] = diss
+        out[8] = float(self.motor_torque @ qd)
         return out
 
     def _events(self) -> list:

@@ -13,7 +13,6 @@ from kinematics.zones import (
     Box,
     Plane,
     axis_precontact_m,
-    cube_zone_flags,
     cube_zone_hit,
     nearest,
     sphere_zone_hit,
@@ -122,29 +121,23 @@ def test_cube_contains_sphere(shape_list, p, r) -> None:
 
 @settings(max_examples=300, deadline=None)
 @given(st.lists(shapes, min_size=1, max_size=3), point, half)
-def test_cube_is_the_union_of_its_halves_and_agrees_with_the_distance(shape_list, p, h) -> None:
+def test_cube_hit_agrees_with_the_distance(shape_list, p, h) -> None:
     hit = cube_zone_hit(shape_list, p, h)
-    flags = cube_zone_flags(shape_list, p, h)
-    for up, down in flags:
-        assert (up or down) == hit  # the two halves along any axis make the cube
     nearest_d = min(s.signed_distance_m(p) for s in shape_list)
     if nearest_d <= min(h):  # the inscribed sphere reaches a shape
         assert hit
     if nearest_d > _norm(h):  # the circumscribed sphere misses every shape
         assert not hit
-    (up, down) = axis_precontact_m(shape_list, p)
-    for i in range(3):  # a shape this close along an axis is inside that half
-        if up[i] <= h[i]:
-            assert flags[i][0]
-        if down[i] <= h[i]:
-            assert flags[i][1]
+    up, down = axis_precontact_m(shape_list, p)
+    for i in range(3):  # a shape this close along an axis is inside the cube
+        if min(up[i], down[i]) <= h[i]:
+            assert hit
 
 
-def test_cube_flags_pick_the_side_of_a_wall() -> None:
+def test_cube_and_sphere_zones_about_a_wall() -> None:
     wall = Plane((0.1, 0.0, 0.0), (-1.0, 0.0, 0.0))
     p = (0.095, 0.0, 0.0)
-    flags = cube_zone_flags([wall], p, (0.01, 0.01, 0.01))
-    assert flags[0] == (True, False)  # only ahead in +x
-    assert flags[1] == (True, True) and flags[2] == (True, True)  # the wall spans y and z
+    assert cube_zone_hit([wall], p, (0.01, 0.01, 0.01))
+    assert sphere_zone_hit([wall], p, 0.0051) and not sphere_zone_hit([wall], p, 0.0049)
     assert not cube_zone_hit([wall], (0.08, 0.0, 0.0), (0.01, 0.01, 0.01))
     assert nearest([wall, Box((0.0, 0.0, 0.0), (0.01, 0.01, 0.01))], p) is wall

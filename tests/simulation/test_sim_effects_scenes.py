@@ -25,6 +25,13 @@ from simulation import (
 from simulation.operator import SCRIPTS, EdgeSweep, FastGrasp, make_script
 from simulation.world_state import DrumMode
 
+
+def finger_scene_files(folder: Path) -> list[Path]:
+    """The finger scenes (``multidof_*.toml`` are the multi-DOF mechanisms'
+    scenes, another format: tests/experiments/test_multidof_scenes.py)."""
+    return sorted(p for p in folder.glob("*.toml") if not p.name.startswith("multidof_"))
+
+
 WALL_SCENE = {
     "scene": {"name": "t", "duration_s": 0.6, "seed": 5},
     "world": {"drum": "none", "coupled": True},
@@ -140,7 +147,7 @@ def test_adc_quantization_gives_12_bit_codes() -> None:
 
 
 def test_shipped_scenes_load(scenes_dir: Path) -> None:
-    files = sorted(scenes_dir.glob("*.toml"))
+    files = finger_scene_files(scenes_dir)
     names = {f.stem for f in files}
     assert sum(n.startswith("factorial_") for n in names) == 8
     for f in files:
@@ -343,7 +350,7 @@ def test_shipped_scene_tables_are_plain_toml(scenes_dir: Path) -> None:
 
 @pytest.mark.parametrize(
     "scene_file",
-    sorted(p.name for p in (Path(__file__).resolve().parents[2] / "scenes").glob("*.toml")),
+    [p.name for p in finger_scene_files(Path(__file__).resolve().parents[2] / "scenes")],
 )
 def test_every_shipped_scene_runs_finite_and_passive(scene_file: str, scenes_dir: Path) -> None:
     from experiments.run_scene import run_scene

@@ -40,6 +40,12 @@ NUMERIC = [
 BAD = [math.nan, math.inf, -math.inf, 1e308, -1e308]
 
 
+def finger_scene_files(folder: Path) -> list[Path]:
+    """The finger scenes (``multidof_*.toml`` are the multi-DOF mechanisms'
+    scenes, another format: tests/experiments/test_multidof_scenes.py)."""
+    return sorted(p for p in folder.glob("*.toml") if not p.name.startswith("multidof_"))
+
+
 def _patched(table: str, key: str, value: object) -> dict:
     raw = copy.deepcopy(WALL_SCENE)
     raw.setdefault(table, {})[key] = value
@@ -166,7 +172,7 @@ def test_unknown_keys_are_named() -> None:
 def test_shipped_scenes_state_every_required_key(scenes_dir: Path) -> None:
     import tomllib
 
-    for f in sorted(scenes_dir.glob("*.toml")):
+    for f in finger_scene_files(scenes_dir):
         raw = tomllib.loads(f.read_text())
         for table, keys in REQUIRED.items():
             assert table in raw, (f.name, table)

@@ -1,0 +1,379 @@
+"""Multi-DOF scene files (``scenes/multidof_*.toml``): a mechanism, rigid 3-D
+shapes, a controller and the operator's reach, run in a closed loop.
+
+Rules of this module: a scene is validated completely on load; every error
+names the key, the value and what was expected (:class:`SceneError`, the
+finger scenes' error, exit code 2 from ``python -m experiments run``).
+``--set KEY=VALUE`` overrides apply as for the finger scenes. A scene is a
+multi-DOF scene when its ``[scene]`` table names a ``mechanism``.
+
+Tables (angles in degrees and lengths in millimetres or metres at this
+edge, as the key names say; SI inside):
+
+``[scene]``   name, description, duration_s, mechanism ("prismatic",
+              "revolute", "3p", "rrr"), controller ("decaff-a", "decaff-b",
+              "traditional"), brake (true/false), exchange_rate_hz (the
+              display's exchange rate S), control_rate_hz (default 1000),
+              wire_delay_s (default 2 bytes at 9600 baud)
+``[start]``   q_mm (prismatic, 3p: one or three values) or q_deg (revolute,
+              rrr): the joint coordinates at t = 0
+``[operator]`` goal_mm: the hand's intended tip displacement from the start
+              tip (three values, mm), reached along a smooth (C1) path in
+              approach_s seconds, then held
+``[control]`` (optional) alpha_star, alpha_max, trailing_margin,
+              brake_epsilon (``*_mm`` for prismatic and 3p joints, ``*_deg``
+              for revolute and rrr joints), zone_mm (DECAFF-B's zone at the
+              tip), zone_kind ("cube", "sphere"), wall_stiffness_n_per_m,
+              wall_damping_n_s_per_m (traditional's surface), motor_force_max
+              (N for prismatic joints, N m for revolute ones)
+``[[shape]]`` one or more: kind = "plane" with point_mm and normal (toward
+              free space), or kind = "box" with center_mm and half_mm; every
+              position relative to the start tip
+
+The report: :func:`experiments.multidof_loop.run_loop`'s keys, and the finger
+scenes' keys (``scene``, ``effects`` (none here), ``peak_penetration_deg``,
+``contact_error_deg``, ``oscillation_deg``: the tip figures as angles on
+the revolute joint's lever, null for the other mechanisms), plus
+``mechanism`` and ``tip_start_mm``.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from kinematics.mechanisms import (
+    MechanismGeometry,
+    PrismaticGeometry,
+    RevoluteGeometry,
+    RRRGeometry,
+    ThreePGeometry,
+)
+from kinematics.rrr import RRRArm
+from kinematics.zones import Box, Plane, Shape
+from shared.ranges import Range
+from simulation.mechanisms.bilateral import LEVER_M
+from simulation.mechanisms.plants import PrismaticPlant, RevolutePlant, RRRPlant, ThreePPlant
+from simulation.scene import SceneError, apply_overrides
+
+from .multidof_loop import CONTROLLERS, DEFAULT_WIRE_DELAY_S, LoopConfig, run_loop
+
+__all__ = ["MECHANISMS", "MultidofScene", "is_multidof", "load_multidof", "parse_multidof"]
+
+MECHANISMS = ("prismatic", "revolute", "3p", "rrr")
+ANGULAR = ("revolute", "rrr")
+N_JOINTS = {"prismatic": 1, "revolute": 1, "3p": 3, "rrr": 3}
+
+_POS = Range(-1000.0, 1000.0, "mm")
+_RATE = Range(0.0, 1e4, "Hz", lo_open=True)
+SCENE_KEYS: dict[str, Any] = {
+    "name": str,
+    "description": str,
+    "duration_s": Range(0.0, 600.0, "s", lo_open=True),
+    "mechanism": MECHANISMS,
+    "controller": CONTROLLERS,
+    "brake": bool,
+    "exchange_rate_hz": _RATE,
+    "control_rate_hz": _RATE,
+    "wire_delay_s": Range(0.0, 1.0, "s"),
+}
+REQUIRED_SCENE = ("name", "duration_s", "mechanism", "controller", "exchange_rate_hz")
+OPERATOR_KEYS: dict[str, Any] = {
+    "goal_mm": "vec3",
+    "approach_s": Range(0.0, 600.0, "s", lo_open=True),
+}
+#: [control] keys in joint units at the edge: suffix _mm or _deg by mechanism
+JOINT_KEYS = {
+    "alpha_star": Range(0.0, 1000.0, "", lo_open=True),
+    "alpha_max": Range(0.0, 1000.0, "", lo_open=True),
+    "trailing_margin": Range(0.0, 1000.0, ""),
+    "brake_epsilon": Range(0.0, 1000.0, "", lo_open=True),
+}
+CONTROL_KEYS: dict[str, Any] = {
+    "zone_mm": Range(0.0, 1000.0, "mm", lo_open=True),
+    "zone_kind": ("cube", "sphere"),
+    "wall_stiffness_n_per_m": Range(0.0, 1e8, "N/m"),
+    "wall_damping_n_s_per_m": Range(0.0, 1e6, "N s/m"),
+    "motor_force_max": Range(0.0, 1e4, "N or N m", lo_open=True),
+}
+#: defaults per mechanism (joint units at the edge: mm or deg)
+DEFAULTS = {
+    "prismatic": {"alpha_star": 10.0, "alpha_max": 50.0, "trailing_margin": 5.0,
+                  "brake_epsilon": 0.01, "motor_force_max": 10.0},
+    "3p": {"alpha_star": 10.0, "alpha_max": 50.0, "trailing_margin": 5.0,
+           "brake_epsilon": 0.01, "motor_force_max": 10.0},
+    "revolute": {"alpha_star": 7.0, "alpha_max": 50.0, "trailing_margin": 5.0,
+                 "brake_epsilon": 0.01, "motor_force_max": 10.0 * LEVER_M},
+    "rrr": {"alpha_star": 4.0, "alpha_max": 50.0, "trailing_margin": 5.0,
+            "brake_epsilon": 0.01, "motor_force_max": 10.0 * LEVER_M},
+}  # fmt: skip
+
+
+def _expect(where: str, value: Any, what: str) -> SceneError:
+    return SceneError(f"{where} = {value!r}: expected {what}")
+
+
+def _check(where: str, value: Any, kind: Any) -> Any:
+    if kind is str:
+        if not isinstance(value, str):
+            raise _expect(where, value, "a string")
+        return value
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise _expect(where, value, "true or false")
+        return value
+    if isinstance(kind, tuple):
+        if value not in kind:
+            raise _expect(where, value, "one of " + ", ".join(repr(k) for k in kind))
+        return value
+    if kind == "vec3":
+        return _vec(where, value, 3, _POS)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise _expect(where, value, f"a number, {kind.describe()}")
+    what, x = kind.problem(value)
+    if what is not None:
+        raise SceneError(f"{where} = {value!r} {what}: expected {kind.describe()}")
+    return x
+
+
+def _vec(where: str, value: Any, n: int, rng: Range) -> tuple[float, ...]:
+    if not isinstance(value, list) or len(value) != n:
+        raise _expect(where, value, f"a list of {n} numbers")
+    return tuple(_check(f"{where}[{i}]", v, rng) for i, v in enumerate(value))
+
+
+def _table(raw: Mapping[str, Any], name: str, known: Mapping[str, Any] | None) -> Mapping:
+    t = raw.get(name, {})
+    if not isinstance(t, Mapping):
+        raise _expect(name, t, "a table")
+    if known is not None:
+        for key in t:
+            if key not in known:
+                raise SceneError(f"{name}.{key}: unknown key; known: {', '.join(known)}")
+    return t
+
+
+@dataclass(frozen=True)
+class MultidofScene:
+    name: str
+    description: str
+    mechanism: str
+    q0: tuple[float, ...]  # SI joint coordinates (m or rad)
+    goal_m: tuple[float, float, float]
+    approach_s: float
+    shapes: tuple[Shape, ...]  # absolute (m)
+    loop: LoopConfig
+
+    @property
+    def geometry(self) -> MechanismGeometry:
+        return _geometry(self.mechanism)
+
+    def tip_start(self) -> tuple[float, float, float]:
+        return self.geometry.tip(self.q0)
+
+    def path(self):
+        p0 = self.tip_start()
+        p1 = tuple(p0[i] + self.goal_m[i] for i in range(3))
+        big_t = self.approach_s
+
+        def path(t: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
+            f = min(1.0, max(0.0, t / big_t))
+            s = f * f * (3.0 - 2.0 * f)
+            ds = 6.0 * f * (1.0 - f) / big_t if t < big_t else 0.0
+            return (
+                tuple(p0[i] + (p1[i] - p0[i]) * s for i in range(3)),
+                tuple((p1[i] - p0[i]) * ds for i in range(3)),
+            )
+
+        return path
+
+    def build_plant(self) -> Any:
+        path = self.path()
+        stops = self.loop.controller != "traditional"  # its hardware: a motor on the link
+        if self.mechanism == "prismatic":
+            return PrismaticPlant(path, x0_m=self.q0[0], stops=stops)
+        if self.mechanism == "revolute":
+            return RevolutePlant(path, angle0_rad=self.q0[0], stops=stops)
+        if self.mechanism == "3p":
+            return ThreePPlant(path, tip0_m=self.q0, stops=stops)  # type: ignore[arg-type]
+        return RRRPlant(path, self.q0)  # type: ignore[arg-type]
+
+
+def _geometry(mechanism: str) -> MechanismGeometry:
+    return {
+        "prismatic": PrismaticGeometry(),
+        "revolute": RevoluteGeometry(LEVER_M),
+        "3p": ThreePGeometry(),
+        "rrr": RRRGeometry(RRRArm()),
+    }[mechanism]
+
+
+def _shape(where: str, t: Any, origin: tuple[float, float, float]) -> Shape:
+    if not isinstance(t, Mapping):
+        raise _expect(where, t, "a table")
+    kind = t.get("kind")
+    keys = {"plane": ("kind", "point_mm", "normal"), "box": ("kind", "center_mm", "half_mm")}
+    if kind not in keys:
+        raise _expect(f"{where}.kind", kind, "one of 'plane', 'box'")
+    for key in t:
+        if key not in keys[kind]:
+            raise SceneError(f"{where}.{key}: unknown key; known: {', '.join(keys[kind])}")
+    for key in keys[kind]:
+        if key not in t:
+            raise SceneError(f"{where}.{key}: missing key; a {kind} states it")
+    if kind == "plane":
+        p = _vec(f"{where}.point_mm", t["point_mm"], 3, _POS)
+        n = _vec(f"{where}.normal", t["normal"], 3, Range(-1e6, 1e6))
+        if math.sqrt(sum(c * c for c in n)) < 1e-9:
+            raise _expect(f"{where}.normal", t["normal"], "a non-zero vector")
+        return Plane(tuple(origin[i] + 1e-3 * p[i] for i in range(3)), n)  # type: ignore[arg-type]
+    c = _vec(f"{where}.center_mm", t["center_mm"], 3, _POS)
+    h = _vec(f"{where}.half_mm", t["half_mm"], 3, Range(0.0, 1000.0, "mm", lo_open=True))
+    return Box(
+        tuple(origin[i] + 1e-3 * c[i] for i in range(3)),  # type: ignore[arg-type]
+        tuple(1e-3 * v for v in h),  # type: ignore[arg-type]
+    )
+
+
+def parse_multidof(raw: Mapping[str, Any], source: str = "scene") -> MultidofScene:
+    try:
+        return _parse(raw)
+    except SceneError as exc:
+        raise SceneError(f"{source}: {exc}") from None
+
+
+def _parse(raw: Mapping[str, Any]) -> MultidofScene:
+    top = ("scene", "start", "operator", "control", "shape")
+    for key in raw:
+        if key not in top:
+            raise SceneError(f"{key}: unknown table; known: {', '.join(top)}")
+    sc = _table(raw, "scene", SCENE_KEYS)
+    for key in REQUIRED_SCENE:
+        if key not in sc:
+            raise SceneError(f"scene.{key}: missing key; a multi-DOF scene states it")
+    vals = {k: _check(f"scene.{k}", v, SCENE_KEYS[k]) for k, v in sc.items()}
+    mech = vals["mechanism"]
+    angular = mech in ANGULAR
+    n = N_JOINTS[mech]
+    unit = "deg" if angular else "mm"
+    start = _table(raw, "start", (f"q_{unit}",))
+    if f"q_{unit}" not in start:
+        other = "q_mm" if angular else "q_deg"
+        hint = f" ({other} is for the other mechanisms)" if other in raw.get("start", {}) else ""
+        raise SceneError(f"start.q_{unit}: missing key; a {mech} scene states it{hint}")
+    q_edge = _vec(f"start.q_{unit}", start[f"q_{unit}"], n, Range(-1000.0, 1000.0, unit))
+    q0 = tuple(math.radians(v) if angular else 1e-3 * v for v in q_edge)
+    op = _table(raw, "operator", OPERATOR_KEYS)
+    for key in OPERATOR_KEYS:
+        if key not in op:
+            raise SceneError(f"operator.{key}: missing key; a multi-DOF scene states it")
+    goal = _check("operator.goal_mm", op["goal_mm"], "vec3")
+    approach = _check("operator.approach_s", op["approach_s"], OPERATOR_KEYS["approach_s"])
+    known = {f"{k}_{unit}": r for k, r in JOINT_KEYS.items()} | CONTROL_KEYS
+    ctl_raw = _table(raw, "control", None)
+    for key in ctl_raw:
+        if key not in known:
+            wrong = key.rsplit("_", 1)[0] in JOINT_KEYS
+            why = f"; a {mech} joint takes {unit}" if wrong else ""
+            raise SceneError(f"control.{key}: unknown key{why}; known: {', '.join(known)}")
+    ctl = dict(DEFAULTS[mech])
+    for key, value in ctl_raw.items():
+        base = key[: -len(unit) - 1] if key.rsplit("_", 1)[0] in JOINT_KEYS else key
+        ctl[base] = _check(f"control.{key}", value, known[key])
+    to_si = math.radians if angular else (lambda v: 1e-3 * v)
+    if not ctl["alpha_star"] < ctl["alpha_max"]:
+        raise SceneError(
+            f"control.alpha_star_{unit} = {ctl['alpha_star']!r}: expected below "
+            f"alpha_max_{unit} ({ctl['alpha_max']!r})"
+        )
+    shapes_raw = raw.get("shape")
+    if not isinstance(shapes_raw, list) or not shapes_raw:
+        raise SceneError("[[shape]]: missing; a multi-DOF scene states at least one shape")
+    geom = _geometry(mech)
+    origin = geom.tip(q0)
+    shapes = tuple(_shape(f"shape[{i}]", t, origin) for i, t in enumerate(shapes_raw))
+    if min(s.signed_distance_m(origin) for s in shapes) <= 0.0:
+        raise SceneError("[[shape]]: the start tip is inside a shape; start it in free space")
+    try:
+        loop = LoopConfig(
+            controller=vals["controller"],
+            exchange_rate_hz=vals["exchange_rate_hz"],
+            duration_s=vals["duration_s"],
+            alpha_star=to_si(ctl["alpha_star"]),
+            alpha_max=to_si(ctl["alpha_max"]),
+            trailing_margin=to_si(ctl["trailing_margin"]),
+            brake_epsilon=to_si(ctl["brake_epsilon"]),
+            zone_m=1e-3 * ctl.get("zone_mm", 10.0),
+            zone_kind=ctl.get("zone_kind", "cube"),
+            brake=vals.get("brake", False),
+            wall_stiffness_n_per_m=ctl.get("wall_stiffness_n_per_m", 2000.0),
+            wall_damping_n_s_per_m=ctl.get("wall_damping_n_s_per_m", 5.0),
+            motor_force_max=ctl["motor_force_max"],
+            control_rate_hz=vals.get("control_rate_hz", 1000.0),
+            wire_delay_s=vals.get("wire_delay_s", DEFAULT_WIRE_DELAY_S),
+        )
+    except ValueError as exc:
+        raise SceneError(f"scene: {exc}") from None
+    return MultidofScene(
+        name=vals["name"],
+        description=vals.get("description", ""),
+        mechanism=mech,
+        q0=q0,
+        goal_m=tuple(1e-3 * v for v in goal),  # type: ignore[arg-type]
+        approach_s=approach,
+        shapes=shapes,
+        loop=loop,
+    )
+
+
+def _read(path: str | Path) -> dict:
+    try:
+        text = Path(path).read_text()
+    except FileNotFoundError:
+        raise SceneError(f"{path}: no such scene file") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"{path}: {exc}") from None
+
+
+def is_multidof(path: str | Path) -> bool:
+    """True when the file's ``[scene]`` names a ``mechanism`` (False if unreadable:
+    the finger loader then says why)."""
+    try:
+        raw = _read(path)
+    except SceneError:
+        return False
+    sc = raw.get("scene")
+    return isinstance(sc, Mapping) and "mechanism" in sc
+
+
+def load_multidof(path: str | Path, overrides: Sequence[str] = ()) -> MultidofScene:
+    raw = apply_overrides(_read(path), overrides)
+    return parse_multidof(raw, str(path))
+
+
+def run_multidof(scene: MultidofScene, progress=None) -> dict[str, Any]:
+    """Run ``scene`` closed loop; the report (module docstring)."""
+    plant = scene.build_plant()
+    report = run_loop(plant, scene.geometry, scene.shapes, scene.loop, progress=progress)
+    lever = LEVER_M if scene.mechanism == "revolute" else None
+
+    def deg(mm: float | None) -> float | None:
+        return None if (lever is None or mm is None) else math.degrees(1e-3 * mm / lever)
+
+    out = {
+        "scene": scene.name,
+        "mechanism": scene.mechanism,
+        "effects": [],
+        "tip_start_mm": [1e3 * v for v in scene.tip_start()],
+        "peak_penetration_deg": deg(report["max_penetration_mm"]),
+        "contact_error_deg": deg(report["contact_error_mm"]),
+        "oscillation_deg": deg(report["oscillation_mm"]),
+    }
+    out.update(report)
+    return {k: (float(v) if hasattr(v, "dtype") else v) for k, v in out.items()}
