@@ -101,4 +101,5 @@ def test_traditional_depths_are_the_joint_torques_of_the_tip_force() -> None:
         c = sum(j[r][i] * n[r] for r in range(3))  # J^T n: torque per newton
         signed = (down[i] if down[i] > 0 else 0.0) - (up[i] if up[i] > 0 else 0.0)
         assert signed == pytest.approx(c * pen, abs=1e-15)
-    assert traditional_depths(geom, wall, (0.5, 0.5, 0.0))[2] == 0.0  # outside
+    outside = [Plane((tip[0] + 0.001 * 0.6, 0.0, tip[2] + 0.001 * 0.8), n)]  # 1 mm short
+    assert traditional_depths(geom, outside, q) == ((-1.0,) * 3, (-1.0,) * 3, 0.0)
