@@ -17,7 +17,11 @@ Per controller, per joint (:mod:`haptic_pc.bilateral`):
   (``x_sent + alpha``) and gives the law the distance from where the link is
   now (the finger's ``use_sent_beta``);
 * ``decaff-b``: the zone flags as sent; the latch is placed by the law
-  (``alpha_star - |x'| T / 2`` ahead);
+  (``alpha_star - |x'| T / 2`` ahead), with each joint's ``alpha_star`` the
+  device's own: the joint motion ``J^+ (zone_m u)`` that carries the tip the
+  zone's depth along its direction of motion ``u`` (the haptic side knows
+  its mechanism; one fixed joint angle per joint does not match a Cartesian
+  zone on the RRR arm, where it stopped the tip 2.4-3.4 mm short);
 * either, ``force_pct`` 100 while the reply says the tip is inside a shape
   (rigid surfaces), and with ``brake`` the law's brake command closes the
   brake;
@@ -30,7 +34,8 @@ Measured at the tip, every control cycle (m, reported in mm):
 device first resists it (a stop touches, or the first non-zero motor force;
 < 0 inside, null if never), ``max_penetration_mm`` the deepest sample inside
 any shape, ``oscillation_mm`` max - min of the signed distance over the
-run's last ``settle_window_s``; ``peak_force_n`` the hand's largest force on
+run's last ``settle_window_s`` and ``rest_error_mm`` its mean (where the tip
+rests: < 0 inside, > 0 held short); ``peak_force_n`` the hand's largest force on
 the tip (the press the device resisted).
 """
 
@@ -42,6 +47,8 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
+
+import numpy as np
 
 from haptic_pc.bilateral import (
     BilateralConfig,
@@ -179,6 +186,8 @@ def run_loop(
     hand_k = _hand_stiffness(plant)
     force = [0.0] * n
     braked_cycles = 0
+    q_prev = plant.q()
+    zone_depth: list[float | None] = [None] * n
     for k in range(cycles):
         t = k * dt
         q = plant.q()
@@ -203,6 +212,10 @@ def run_loop(
             carriers = plant.carriers()
             targets, brakes = [], []
             pct = 100.0 if (reply is not None and reply.inside) else 0.0
+            binary = cfg.controller == "decaff-b"
+            depths = _zone_depths(geom, q, q_prev, cfg.zone_m) if binary else None
+            if depths is not None:
+                zone_depth = depths
             for i in range(n):
                 if reply is None:
                     up = down = math.inf
@@ -214,12 +227,13 @@ def run_loop(
                 if cfg.controller == "decaff-a":
                     cmd = laws[i].step(q[i], carriers[i], max(0.0, up), max(0.0, down), pct, dt)
                 else:
-                    cmd = laws[i].step(q[i], carriers[i], zu, zl, pct, dt)
+                    cmd = laws[i].step(q[i], carriers[i], zu, zl, pct, dt, zone_depth[i])
                 targets.append(cmd.target)
                 brakes.append(cfg.brake and cmd.brake)
             plant.set_targets(targets)
             plant.set_brakes(brakes)
             braked_cycles += any(brakes)
+        q_prev = q
         plant.advance(t + dt)
         tip = geom.tip(plant.q())
         sd = min(s.signed_distance_m(tip) for s in shapes)
@@ -243,6 +257,7 @@ def run_loop(
         "contact_error_mm": None if first_resist is None else 1e3 * first_resist,
         "max_penetration_mm": 1e3 * max(0.0, max_pen),
         "oscillation_mm": 1e3 * (max(settle) - min(settle)),
+        "rest_error_mm": 1e3 * sum(settle) / len(settle),
         "peak_force_n": peak_force,
         "finite": plant.finite() and all(math.isfinite(sd) for _, sd in trace),
         "sim_seconds": plant.t_s,
@@ -259,6 +274,22 @@ def run_loop(
         "energy_exchanged_j": exchanged,
         "energy_injected_fraction": injected / exchanged if exchanged > 0.0 else 0.0,
     }
+
+
+def _zone_depths(
+    geom: MechanismGeometry, q: Sequence[float], q_prev: Sequence[float], zone_m: float
+) -> list[float | None] | None:
+    """DECAFF-B's zone depth per joint from the device's own kinematics: the
+    joint motion ``J^+ (zone_m u)`` that carries the tip ``zone_m`` along its
+    direction of motion ``u`` (None while the tip is still)."""
+    j = np.array(geom.jacobian(q), dtype=float)
+    dq = np.array(q, dtype=float) - np.array(q_prev, dtype=float)
+    v = j @ dq
+    speed = float(np.linalg.norm(v))
+    if not speed > 0.0:
+        return None
+    step, *_ = np.linalg.lstsq(j, zone_m * v / speed, rcond=None)
+    return [float(abs(a)) for a in step]
 
 
 def plant_path(plant: Any) -> Callable[[float], tuple[tuple[float, ...], tuple[float, ...]]]:

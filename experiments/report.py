@@ -14,7 +14,9 @@ returning ``title``, ``markdown``, ``figures`` and ``data``):
   integrator against an independent reference, work-precision diagrams,
   scaling (``bench/sim_work_precision.py``; the last full run is reused);
 * ``stability`` — the traditional sampled wall's stability map against the
-  passivity bound and the discrete-map oracle.
+  passivity bound and the discrete-map oracle;
+* ``multidof`` — the RRR arm on a rigid 3-D wall and box: DECAFF-A,
+  DECAFF-B with and without the brake, traditional, at S = 11, 29, 100 Hz.
 
 Writes ``index.md``, ``index.html`` (self-contained but for the PNGs beside
 it) and ``data.json`` (every section's headline numbers) into the output
@@ -43,6 +45,7 @@ SECTIONS: dict[str, str] = {
     "accuracy": "experiments.accuracy",
     "work_precision": "experiments.report_work_precision",
     "stability": "experiments.stability",
+    "multidof": "experiments.multidof_rrr",
 }
 
 REPO = Path(__file__).resolve().parent.parent

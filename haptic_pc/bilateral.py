@@ -330,8 +330,16 @@ class BilateralDecaffB(_Bilateral):
         zone_lower: bool,
         force_pct: float = 0.0,
         dt_s: float = 1e-3,
+        alpha_star: float | None = None,
     ) -> BilateralCommand:
+        """``alpha_star``: this cycle's zone depth in the joint's units, when the
+        device works it out from its own kinematics (a multi-joint mechanism:
+        the joint motion that carries the tip the zone's depth along its path);
+        None: the configured one. Capped to the lead cap."""
         c = self._begin(x, carrier, dt_s)
+        depth = c.alpha_star
+        if alpha_star is not None and math.isfinite(alpha_star) and alpha_star > 0.0:
+            depth = min(alpha_star, c.lead_cap)
         zone = {1: bool(zone_upper), -1: bool(zone_lower)}
         # backing away: hold while the latched side's zone is occupied,
         # unless the other side's zone is occupied too.
@@ -341,7 +349,7 @@ class BilateralDecaffB(_Bilateral):
         def entry_lead() -> float:
             # the object entered somewhere in the last exchange: on average
             # half a period's travel ago (eq. 5.9), mirrored downward.
-            lead = c.alpha_star - abs(self.velocity) * c.exchange_period_s / 2.0
+            lead = depth - abs(self.velocity) * c.exchange_period_s / 2.0
             return min(max(lead, 0.0), c.lead_cap)
 
         target = self._target(x, free, c.lead_cap, entry_lead)

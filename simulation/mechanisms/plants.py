@@ -24,7 +24,9 @@ joint's ``(lower_face, upper_face)``: the stops sit at ``carrier + face``.
   with the brake (2e5 N/m on the lever: 1280 N m/rad). A stop torque above the
   servo's 0.8 N m (unbraked) or the brake's 4 N m holding torque (braked:
   the brake slips and opens) is counted per cycle (``overloads``,
-  ``brake_slips``): the quasi-static disc is only valid below them.
+  ``brake_slips``): the quasi-static disc is only valid below them. The
+  energy exchanged is the sum of ``abs(work)`` of the hand, the motors and
+  the stops per control cycle (the joint plants sum it per exact piece).
 """
 
 from __future__ import annotations
@@ -228,7 +230,8 @@ class RRRPlant:
         self._parked = False
         self.overloads = 0
         self.brake_slips = 0
-        self._apply()
+        self._exchanged = 0.0
+        self._place()
 
     @property
     def t_s(self) -> float:
@@ -241,6 +244,13 @@ class RRRPlant:
         return tuple(float(v) for v in self._carrier)
 
     def _apply(self) -> None:
+        """Set the arm's stops and their stiffness (a stop moved, or stiffened,
+        under contact moves stored energy: the stops' work, counted exchanged)."""
+        w0 = self.arm.work_stops
+        self._place()
+        self._exchanged += abs(self.arm.work_stops - w0)
+
+    def _place(self) -> None:
         k = np.where(self._braked, self.k_braked, self.k_free)
         self.arm.set_stop_stiffness(tuple(k))
         if self._parked:
@@ -270,8 +280,14 @@ class RRRPlant:
         self._parked = True
         self._apply()
 
+    def _work(self) -> float:
+        a = self.arm
+        return a.work_hand + a.work_motor + a.work_stops
+
     def advance(self, t_end_s: float) -> None:
+        w0 = self._work()
         self.arm.advance(t_end_s)
+        self._exchanged += abs(self._work() - w0)
         torque = np.abs(self.arm.stop_torque())
         slipped = self._braked & (torque > RRR_BRAKE_HOLD_NM)
         if slipped.any():
@@ -285,9 +301,7 @@ class RRRPlant:
 
     @property
     def energy(self) -> tuple[float, float]:
-        a = self.arm
-        exchanged = abs(a.work_hand) + abs(a.work_motor) + abs(a.work_stops) + a.dissipated
-        return a.energy_imbalance(), exchanged
+        return self.arm.energy_imbalance(), self._exchanged
 
     @property
     def n_events(self) -> int:

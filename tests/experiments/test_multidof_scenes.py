@@ -129,3 +129,13 @@ def test_bad_scene_exits_2_with_one_line(tmp_path: Path, capsys) -> None:
     assert experiments_main(["run", str(SCENES / "multidof_rrr_wall.toml"),
                              "--set", "scene.exchange_rate_hz=inf"]) == 2  # fmt: skip
     assert "scene.exchange_rate_hz" in capsys.readouterr().err
+
+
+def test_the_docs_scene_example_is_a_valid_scene() -> None:
+    import re
+    import tomllib
+
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "multidof.md").read_text()
+    (block,) = re.findall(r"```toml\n(.*?)```", doc, flags=re.S)
+    scene = parse_multidof(tomllib.loads(block), "docs/multidof.md")
+    assert scene.mechanism == "rrr" and scene.loop.zone_m == pytest.approx(0.01)
