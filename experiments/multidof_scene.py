@@ -291,8 +291,10 @@ def _parse(raw: Mapping[str, Any]) -> MultidofScene:
             f"alpha_max_{unit} ({ctl['alpha_max']!r})"
         )
     shapes_raw = raw.get("shape")
-    if not isinstance(shapes_raw, list) or not shapes_raw:
+    if shapes_raw is None or shapes_raw == []:
         raise SceneError("[[shape]]: missing; a multi-DOF scene states at least one shape")
+    if not isinstance(shapes_raw, list):
+        raise _expect("shape", shapes_raw, "[[shape]] tables")
     geom = _geometry(mech)
     origin = geom.tip(q0)
     shapes = tuple(_shape(f"shape[{i}]", t, origin) for i, t in enumerate(shapes_raw))
