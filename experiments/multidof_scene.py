@@ -333,14 +333,19 @@ def _parse(raw: Mapping[str, Any]) -> MultidofScene:
 
 
 def _read(path: str | Path) -> dict:
+    """The raw table, or SceneError with the finger loader's messages."""
     try:
-        text = Path(path).read_text()
+        return tomllib.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise SceneError(f"{path}: no such scene file") from None
-    try:
-        return tomllib.loads(text)
+    except IsADirectoryError:
+        raise SceneError(f"{path}: is a directory, not a scene file") from None
+    except OSError as exc:
+        raise SceneError(f"{path}: cannot read the scene file: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise SceneError(f"{path}: not valid TOML: not UTF-8 text (a binary file?)") from None
     except tomllib.TOMLDecodeError as exc:
-        raise SceneError(f"{path}: {exc}") from None
+        raise SceneError(f"{path}: not valid TOML: {exc}") from None
 
 
 def is_multidof(path: str | Path) -> bool:
