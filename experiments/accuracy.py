@@ -237,7 +237,9 @@ def accuracy_point(scene: Mapping[str, Any]) -> dict[str, Any]:
 # -- the grids -----------------------------------------------------------------------
 
 
-def accuracy_scene(ctl: str, hz: float, delay: float, speed: float, surf: float, wire: str) -> dict:
+def accuracy_scene(
+    ctl: str, hz: float, delay: float, speed: float, surf: float, wire: str
+) -> dict:
     """One run of the sweep as its JSON scene (:func:`accuracy_point`'s input, no calibration)."""
     return {
         "controller": ctl,

@@ -34,31 +34,30 @@ __all__ = ["FLAG_RANGES", "build_controller", "build_parser", "main", "operator_
 DEFAULT_RT_PRIORITY = 50
 
 
+
 #: Every numeric flag's range: stated in ``--help`` and checked before
 #: anything opens (a value outside it exits 2 with one line naming the flag).
-FLAG_RANGES = FlagRanges(
-    {
-        "--baud": Range(50, 4_000_000, "baud", whole=True),
-        "--board-baud": Range(300, 4_000_000, "baud", whole=True),
-        "--handshake-timeout": Range(0, 3600, "s", lo_open=True),
-        "--drum-slew": Range(0, 100_000, "deg/s"),
-        "--alpha-star": Range(0, 50, "deg"),
-        "--alpha-max": Range(1, 50, "deg"),
-        "--lead": Range(0, 1, "deg"),
-        "--k-pulse": Range(0, 1e6, "N/m"),
-        "--k-v": Range(0, 1e4, "N·s/m"),
-        "--rate": Range(1, 20_000, "Hz"),
-        "--exchange-hz": Range(0, 1000, "Hz", lo_open=True),
-        "--exchange-every": Range(1, 1_000_000, "cycles", whole=True),
-        "--seconds": app.SECONDS_RANGE,
-        "--realtime": app.REALTIME_RANGE,
-        "--report-every": Range(0, 3600, "s"),
-        "--watchdog": Range(0.001, 60, "s"),
-        "--ramp": Range(0, 10, "s"),
-        "--retract": Range(0, 10, "s"),
-        "--max-force-percent": Range(0, 100, "%"),
-    }
-)
+FLAG_RANGES = FlagRanges({
+    "--baud": Range(50, 4_000_000, "baud", whole=True),
+    "--board-baud": Range(300, 4_000_000, "baud", whole=True),
+    "--handshake-timeout": Range(0, 3600, "s", lo_open=True),
+    "--drum-slew": Range(0, 100_000, "deg/s"),
+    "--alpha-star": Range(0, 50, "deg"),
+    "--alpha-max": Range(1, 50, "deg"),
+    "--lead": Range(0, 1, "deg"),
+    "--k-pulse": Range(0, 1e6, "N/m"),
+    "--k-v": Range(0, 1e4, "N·s/m"),
+    "--rate": Range(1, 20_000, "Hz"),
+    "--exchange-hz": Range(0, 1000, "Hz", lo_open=True),
+    "--exchange-every": Range(1, 1_000_000, "cycles", whole=True),
+    "--seconds": app.SECONDS_RANGE,
+    "--realtime": app.REALTIME_RANGE,
+    "--report-every": Range(0, 3600, "s"),
+    "--watchdog": Range(0.001, 60, "s"),
+    "--ramp": Range(0, 10, "s"),
+    "--retract": Range(0, 10, "s"),
+    "--max-force-percent": Range(0, 100, "%"),
+})
 
 
 def _key_value(text: str) -> tuple[str, str]:

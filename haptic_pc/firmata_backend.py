@@ -202,11 +202,9 @@ class FirmataDevice(Device):
                 if got is None
             ]
             if missing:
-                extra = (
-                    f"; capability response unreadable: {board.caps_error}"
-                    if (board.caps_error)
-                    else ""
-                )
+                extra = f"; capability response unreadable: {board.caps_error}" if (
+                    board.caps_error
+                ) else ""
                 raise BoardNotFirmata(
                     f"the board at {port} did not answer as Firmata within "
                     f"{pin_map.answer_timeout_s:g} s at {pin_map.baud} baud: no "
