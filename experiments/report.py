@@ -17,6 +17,8 @@ returning ``title``, ``markdown``, ``figures`` and ``data``):
   passivity bound and the discrete-map oracle;
 * ``finger_cost`` — what each finger costs: the exchange rate and each
   finger's accuracy in a rigid grasp against N fingers and the baud rate.
+* ``multidof`` — the RRR arm on a rigid 3-D wall and box: DECAFF-A,
+  DECAFF-B with and without the brake, traditional, at S = 11, 29, 100 Hz.
 
 Writes ``index.md``, ``index.html`` (self-contained but for the PNGs beside
 it) and ``data.json`` (every section's headline numbers) into the output
@@ -46,6 +48,7 @@ SECTIONS: dict[str, str] = {
     "work_precision": "experiments.report_work_precision",
     "stability": "experiments.stability",
     "finger_cost": "experiments.finger_cost",
+    "multidof": "experiments.multidof_rrr",
 }
 
 REPO = Path(__file__).resolve().parent.parent
