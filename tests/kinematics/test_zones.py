@@ -115,7 +115,10 @@ def test_ray_distance_lands_on_the_surface_and_is_never_short(shape, p, axis, si
 @settings(max_examples=300, deadline=None)
 @given(st.lists(shapes, min_size=1, max_size=3), point, st.floats(0.0, 0.2))
 def test_cube_contains_sphere(shape_list, p, r) -> None:
-    if sphere_zone_hit(shape_list, p, r):
+    # 1e-12 m inside the sphere: a shape on its very edge is a rounding tie (a cube of
+    # half-side 1e-300 about y = 0.25 has its faces at 0.25 once rounded)
+    inner = r - 1e-12
+    if inner >= 0.0 and sphere_zone_hit(shape_list, p, inner):
         assert cube_zone_hit(shape_list, p, (r, r, r))
 
 
