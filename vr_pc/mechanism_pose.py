@@ -197,6 +197,8 @@ def joints_from_display(
     for name, unit, rng, v in zip(
         spec.joint_names, spec.units, spec.edge_ranges, vals, strict=True
     ):
+        if isinstance(v, str) and not v.strip():
+            raise ValueError(f"{flag} {name} is empty; expected {rng.describe()}")
         x = rng.check(f"{flag} {name}", v)
         out.append(x * 1e-3 if unit == "m" else math.radians(x))
     return tuple(out)

@@ -101,8 +101,9 @@ ZONE_HIT: Color = (255, 70, 220)
 BOX_BEHIND: Color = (120, 70, 40)
 AXIS_NAMES = ("x", "y", "z")
 
-#: background+panels, grid, surfaces, faces, zone, mechanism, arrow, tip, text
-N_LAYERS = 9
+#: background and panels, grid, surface fills, faces and outlines, zone, links, joints,
+#: arrow, the tip's ring, the tip, text (pyglet keeps no order within one layer)
+N_LAYERS = 11
 
 
 # -- the frame's inputs -----------------------------------------------------------
@@ -535,20 +536,22 @@ def _zone(frame: MechanismFrame, view: Projection, colour: Color) -> list[Shape]
     return out
 
 
-def _mechanism(frame: MechanismFrame, view: Projection) -> list[Shape]:
-    out: list[Shape] = []
+def _mechanism(frame: MechanismFrame, view: Projection) -> tuple[list[Shape], list[Shape]]:
+    """(links, base and joint dots) of one view."""
+    links: list[Shape] = []
+    joints: list[Shape] = []
     chain = frame.chain_m
     for a, b in zip(chain, chain[1:], strict=False):
         seg = _px_segment(view, a, b)
         if seg is not None:
-            out.append(Segment(seg[0], seg[1], 7.0, LINK))
+            links.append(Segment(seg[0], seg[1], 7.0, LINK))
     if len(chain) > 1 and _inside(view, chain[0]):
         x, y = view.to_px(chain[0])
-        out.append(Rect(x - 7.0, y - 7.0, 14.0, 14.0, DIM))
+        joints.append(Rect(x - 7.0, y - 7.0, 14.0, 14.0, DIM))
     for p in chain[1:-1]:
         if _inside(view, p):
-            out.append(Circle(view.to_px(p), 6.0, JOINT))
-    return out
+            joints.append(Circle(view.to_px(p), 6.0, JOINT))
+    return links, joints
 
 
 def _arrow(frame: MechanismFrame, view: Projection) -> list[Shape]:
@@ -634,15 +637,18 @@ def build_mechanism_frame(frame: MechanismFrame, layout: ViewLayout | None = Non
         layers[2] += fills
         layers[3] += faces
         layers[4] += _zone(frame, view, zone_colour)
-        layers[5] += _mechanism(frame, view)
-        layers[6] += _arrow(frame, view)
-        if _inside(view, tip):
-            layers[7].append(Circle(view.to_px(tip), 5.0, TIP_CONTACT if inside else TIP_FREE))
-        layers[8] += labels
+        links, joints = _mechanism(frame, view)
+        layers[5] += links
+        layers[6] += joints
+        layers[7] += _arrow(frame, view)
+        if _inside(view, tip):  # a dark ring under the tip: visible on a red wall too
+            layers[8].append(Circle(view.to_px(tip), 7.5, BACKGROUND))
+            layers[9].append(Circle(view.to_px(tip), 5.0, TIP_CONTACT if inside else TIP_FREE))
+        layers[10] += labels
     hx, hy, hw, hh = layout.hud_rect
     layers[0].append(Rect(hx, hy, hw, hh, PANEL))
     for i, (text, colour) in enumerate(hud_lines(frame, hit)):
-        layers[8].append(Text(hx + 10.0, hy + hh - 24.0 - 26.0 * i, text, 11, colour))
+        layers[10].append(Text(hx + 10.0, hy + hh - 24.0 - 26.0 * i, text, 11, colour))
     return layers
 
 

@@ -346,7 +346,7 @@ def test_edge_values_are_checked_in_mm_and_deg_and_turned_to_si():
 
 def test_mechanism_modules_do_not_import_pyglet():
     code = (
-        "import sys, vr_pc.mechanism_scene, vr_pc.mechanism_pose;"
+        "import sys, vr_pc.mechanism_scene, vr_pc.mechanism_pose, vr_pc.mechanism_view;"
         " bad = [m for m in sys.modules if m.startswith('pyglet')]; print(bad);"
         " sys.exit(1 if bad else 0)"
     )
