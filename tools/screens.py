@@ -7,7 +7,10 @@
 * ``report_top.png``, ``report_chapter4.png``, ``report_statistics.png``: a
   reduced report (chapter 2, chapter 4 with 4 subjects, the statistics; built
   into ``out/screens/report/``) as headless Chromium draws it, at the top and at
-  two sections.
+  two sections;
+* ``mechanism_<prismatic|revolute|3p|rrr>.png``: the mechanism view of each
+  multi-DOF mechanism in its default scene (``python -m vr_pc.mechanism_view``,
+  headless EGL).
 
 Exit codes: 0 written; 1 a step failed (its message says which); 2 bad arguments.
 Takes about a minute on 2 cores (the demo runs 3 controllers x ``--seconds``).
@@ -95,6 +98,22 @@ def demo_window(out: Path, seconds: float) -> list[Path]:
     return written
 
 
+def mechanism_views(out: Path) -> list[Path]:
+    written = []
+    for mech in ("prismatic", "revolute", "3p", "rrr"):
+        path = out / f"mechanism_{mech}.png"
+        res = subprocess.run(
+            [sys.executable, "-m", "vr_pc.mechanism_view", "--mechanism", mech, "--quiet",
+             "--screenshot", str(path)],
+            cwd=REPO, capture_output=True, text=True, timeout=60,
+        )  # fmt: skip
+        if res.returncode != 0:
+            raise RuntimeError(f"the {mech} mechanism view exited {res.returncode}: "
+                               f"{res.stderr.strip()[-400:]}")  # fmt: skip
+        written.append(path)
+    return written
+
+
 def report_pages(out: Path) -> list[Path]:
     rep = out / "report"
     res = subprocess.run(
@@ -130,7 +149,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, default=REPO / "out" / "screens", help="(out/screens/)")
     p.add_argument("--seconds", type=float, default=4.0, help="demo seconds per controller (4)")
     p.add_argument("--skip-demo", action="store_true", help="only the report's screenshots")
-    p.add_argument("--skip-report", action="store_true", help="only the demo's screenshots")
+    p.add_argument("--skip-report", action="store_true", help="no report screenshots")
+    p.add_argument("--skip-mechanisms", action="store_true", help="no mechanism views")
     args = p.parse_args(argv)
     if not 1 <= args.seconds <= 600:
         print("screens: --seconds must be in 1..600", file=sys.stderr)
@@ -140,6 +160,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if not args.skip_demo:
             written += demo_window(args.out, args.seconds)
+        if not args.skip_mechanisms:
+            written += mechanism_views(args.out)
         if not args.skip_report:
             written += report_pages(args.out)
     except (RuntimeError, BrowserUnavailable, subprocess.TimeoutExpired) as exc:

@@ -587,6 +587,9 @@ def hud_lines(frame: MechanismFrame, hit: bool) -> list[tuple[str, Color]]:
     lines: list[tuple[str, Color]] = []
     near = nearest_surface(frame)
     tip = f"{frame.mechanism}: tip {_vec_mm(frame.tip_m)}"
+    lo, hi = frame.view_lo_m, frame.view_hi_m
+    if not all(lo[i] <= frame.tip_m[i] <= hi[i] for i in range(3)):
+        tip += " (outside the view)"
     if near is None:
         lines.append((f"{tip}; no surfaces", TEXT))
     elif near[1] < 0.0:

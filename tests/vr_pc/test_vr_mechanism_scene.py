@@ -246,6 +246,11 @@ def test_hud_gives_distance_joints_codes_and_zone_in_mm_and_deg():
     assert inside[3][0] == "DECAFF-B zone: cube (2dx, 2dy, 2dz) = 20.0 x 20.0 x 20.0 mm: HIT"
     near_box = _frame("3p", pose=(-0.02, 0.0, -0.01))
     assert "nearest surface box 1 at 23.0 mm" in ms.hud_lines(near_box, False)[0][0]
+    far = _frame("3p", pose=(0.1, 0.0, 0.0))
+    assert ms.hud_lines(far, False)[0][0].startswith(
+        "3p: tip (100.0, 0.0, 0.0) mm (outside the view)"
+    )
+    assert "outside" not in ms.hud_lines(near_box, False)[0][0]
     none = _frame("3p", surfaces=())
     assert ms.hud_lines(none, False)[0][0].endswith("no surfaces")
     assert ms.hud_lines(none, False)[3] == ("zone: none", sh.DIM)
