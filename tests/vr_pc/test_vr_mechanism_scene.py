@@ -357,3 +357,37 @@ def test_mechanism_modules_do_not_import_pyglet():
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env={})
     assert res.returncode == 0, res.stdout + res.stderr
+
+
+FAR = st.floats(-1e6, 1e6)
+UNIT = st.floats(-1.0, 1.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    chain=st.lists(st.tuples(FAR, FAR, FAR), min_size=1, max_size=4),
+    normals=st.lists(
+        st.tuples(UNIT, UNIT, UNIT).filter(lambda n: math.hypot(*n) > 1e-3), max_size=3
+    ),
+    points=st.lists(st.tuples(FAR, FAR, FAR), min_size=3, max_size=3),
+    zone=st.one_of(ZONES, st.floats(0, 1e3).map(ms.SphereZone)),
+)
+def test_arbitrary_scenes_and_far_away_chains_stay_finite_and_in_the_window(
+    chain, normals, points, zone
+):
+    surfaces = tuple(zones.Plane(p, n) for p, n in zip(points, normals, strict=False))
+    surfaces += (zones.Box((0.01, 0.0, 0.0), (0.01, 0.02, 0.03)),)
+    frame = ms.MechanismFrame(
+        "rrr", surfaces, tuple(chain), (), mp.precontact_m(surfaces, chain[-1]),
+        (-0.1, -0.1, -0.1), (0.1, 0.1, 0.1), zone=zone,
+    )  # fmt: skip
+    for s in ms.flatten(ms.build_mechanism_frame(frame, LAYOUT)):
+        pts = (
+            [s.start, s.end] if isinstance(s, sh.Segment)
+            else list(s.points) if isinstance(s, sh.Polygon)
+            else [s.center] if isinstance(s, sh.Circle)
+            else [(s.x, s.y)]
+        )  # fmt: skip
+        for x, y in pts:
+            assert math.isfinite(x) and math.isfinite(y), s
+            assert -1e-6 <= x <= LAYOUT.width + 1e-6 and -1e-6 <= y <= LAYOUT.height + 1e-6, s
