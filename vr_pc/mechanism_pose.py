@@ -44,7 +44,8 @@ __all__ = [
 Vec3 = tuple[float, float, float]
 Surface3 = zones.Plane | zones.Box
 
-#: The revolute joint's lever (m): the simulation's default (simulation.mechanisms.bilateral).
+#: The revolute joint's lever (m): the simulation's default (simulation.mechanisms.bilateral;
+#: not imported: the display does not load the simulation; a test keeps the two equal).
 LEVER_M = 0.08
 #: The RRR arm drawn: the kinematics' default links (0.14 m and 0.14 m).
 ARM = RRRArm()

@@ -182,6 +182,9 @@ class MechanismFrame:
                              f"got {lo!r}..{hi!r}")  # fmt: skip
         object.__setattr__(self, "view_lo_m", lo)
         object.__setattr__(self, "view_hi_m", hi)
+        object.__setattr__(self, "surfaces", tuple(self.surfaces))
+        object.__setattr__(self, "joints", tuple(self.joints))
+        object.__setattr__(self, "codes", tuple(self.codes))
         for s in self.surfaces:
             if not isinstance(s, zones.Plane | zones.Box):
                 raise ValueError(f"MechanismFrame.surfaces: not a Plane or Box: {s!r}")

@@ -391,3 +391,14 @@ def test_arbitrary_scenes_and_far_away_chains_stay_finite_and_in_the_window(
         for x, y in pts:
             assert math.isfinite(x) and math.isfinite(y), s
             assert -1e-6 <= x <= LAYOUT.width + 1e-6 and -1e-6 <= y <= LAYOUT.height + 1e-6, s
+
+
+def test_the_drawn_revolute_lever_and_rrr_links_are_the_simulations():
+    from simulation.mechanisms.bilateral import LEVER_M
+
+    assert mp.LEVER_M == LEVER_M
+    base, tip = mp.chain_m("revolute", (math.radians(30),))
+    assert base == (0.0, 0.0, 0.0)
+    assert tip == pytest.approx((LEVER_M * math.cos(math.radians(30)), LEVER_M * 0.5, 0.0))
+    assert mp.chain_m("3p", (0.01, -0.02, 0.03)) == ((0.01, -0.02, 0.03),)
+    assert mp.chain_m("prismatic", (-0.01,)) == ((-0.01, 0.0, 0.0),)
