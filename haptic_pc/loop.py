@@ -357,30 +357,67 @@ class RealTimeLoop:
         while clock() < deadline:
             pass
 
+    # -- the per-cycle steps a hand of several fingers replaces (haptic_pc.hand_loop) --
+
+    def _read(self, t_s: float) -> SensorReading:
+        """The device's reading at loop time ``t_s`` with the overrides applied."""
+        return self.overrides.apply(self.device.read(t_s))
+
+    def _step(self, reading: SensorReading, received: list, heard: bool) -> CycleResult:
+        """The core's cycle, its command written to the device."""
+        res = self.core.cycle(reading, received, heard=heard)
+        self.device.write(res.command)
+        return res
+
+    def _outgoing(self, res: CycleResult) -> bytes:
+        """The bytes this cycle sends (registered with the connection), b"" for none."""
+        if res.report_byte is None:
+            return b""
+        ep = self.endpoint
+        data = ep.prepare(res.report_byte)
+        if res.mode_report is not None:
+            data += ep.prepare(res.mode_report)
+        return data
+
+    def _new_summary(self) -> IntervalSummary:
+        return IntervalSummary()
+
+    def _summarise(self, summary: IntervalSummary, res: CycleResult) -> None:
+        summary.add(res.mode, res.beta_deg, res.force_percent)
+
+    def _write_safe(self, last: CycleResult | None) -> object:
+        """Write the safe command (drive off) to the device; returns what was written."""
+        v = self.device.servo_max_v if last is None else last.command.servo_target_v
+        cmd = safe_command(v)
+        self.device.write(cmd)
+        return cmd
+
+    def _safe_row(self, last: CycleResult, reason: str) -> CycleResult:
+        """``last`` as the log's final row: the safe command the device was left with."""
+        return replace(
+            last,
+            t_s=last.t_s + self.period_s,
+            mode=ControlMode.SAFE,
+            duty=0.0,
+            command=safe_command(last.command.servo_target_v),
+            report_byte=None,
+            mode_report=None,
+            safe_reason=f"end of run: {reason}",
+            events=(),
+        )
+
     def _go_safe(
         self, last: CycleResult | None, reading: SensorReading | None, reason: str
     ) -> None:
-        v = self.device.servo_max_v if last is None else last.command.servo_target_v
-        cmd = safe_command(v)
         try:
-            self.device.write(cmd)
+            self._write_safe(last)
         except Exception as exc:  # noqa: BLE001 - best effort on the way down
             self._say(f"could not write the safe command: {exc}")
         else:
             self._say("safe state: motor off (drive off written to the device)")
         if self.log is not None and last is not None and reading is not None:
             # the command the device was left with is the log's last row
-            final = replace(
-                last,
-                t_s=last.t_s + self.period_s,
-                mode=ControlMode.SAFE,
-                duty=0.0,
-                command=cmd,
-                report_byte=None,
-                mode_report=None,
-                safe_reason=f"end of run: {reason}",
-                events=(),
-            )
+            final = self._safe_row(last, reason)
             try:
                 self.log.write(replace(reading, t_s=final.t_s), final)
             except (OSError, ValueError) as exc:
@@ -388,7 +425,7 @@ class RealTimeLoop:
 
     def run(self) -> LoopOutcome:
         """Run until ``seconds``, a stop request, the peer's STOP, or a failure."""
-        core, device, ep = self.core, self.device, self.endpoint
+        ep = self.endpoint
         period = self.period_s
         clock = self.clock
         k = 0
@@ -410,7 +447,7 @@ class RealTimeLoop:
         t0 = clock()
         next_report = t0 + self.report_every_s if self.report_every_s > 0 else math.inf
         win_start_n, win_start_t, win_missed = 0, t0, 0
-        interval = IntervalSummary()  # what happened since the last progress line
+        interval = self._new_summary()  # what happened since the last progress line
         try:
             # run length is wall time (monotonic), not a count of cycles: a loop that
             # skips slots, or a rate it cannot reach, still ends on time
@@ -428,23 +465,20 @@ class RealTimeLoop:
                     received, heard = [], False
                 # the device is read at the cycle's scheduled time: a real DAQ stamps its
                 # own samples; the simulated world then advances on a uniform grid
-                reading = self.overrides.apply(device.read(k * period))
-                res = core.cycle(reading, received, heard=heard)
-                device.write(res.command)
+                reading = self._read(k * period)
+                res = self._step(reading, received, heard)
                 if sender is not None:
                     if sender.error is not None:
                         raise sender.error
-                    if res.report_byte is not None:
-                        data = ep.prepare(res.report_byte)
-                        if res.mode_report is not None:
-                            data += ep.prepare(res.mode_report)
+                    data = self._outgoing(res)
+                    if data:
                         sender.send(data)
                 if self.log is not None:
                     self.log.write(reading, res)
                 if self.on_cycle is not None:
                     self.on_cycle(res)
                 last = res
-                interval.add(res.mode, res.beta_deg, res.force_percent)
+                self._summarise(interval, res)
                 for e in res.events:
                     self._say(e)
                 end = clock()

@@ -190,3 +190,134 @@ class EndOfInput(DeviceError):
 
 
 __all__ += ["DeviceError", "EndOfInput", "safe_command"]
+
+
+# -- several fingers: a hand ---------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class HandReading:
+    """One sample of a hand's inputs: finger i's pots in slot i, one pedal and one kill.
+
+    Attributes:
+        t_s: time of the sample, s (every finger's: one sample of the whole hand).
+        finger_pot_v: each finger's bend potentiometer voltage, V.
+        drum_pot_v: each finger's contact-drum potentiometer voltage, V.
+        foot_switch_pressed: the hand's one pedal (force display only while held).
+        kill: the hand's one emergency-stop input.
+        channel_faults: per finger, why the backend distrusts that finger's channel
+            ("" = none): a stuck encoder, an ADC channel gone silent. The finger's
+            readings are then treated as invalid (it goes safe alone); the other
+            fingers run on. Empty tuple: no fault on any finger.
+    """
+
+    t_s: float
+    finger_pot_v: tuple[float, ...]
+    drum_pot_v: tuple[float, ...]
+    foot_switch_pressed: bool = True
+    kill: bool = False
+    channel_faults: tuple[str, ...] = ()
+
+    @property
+    def fingers(self) -> int:
+        return len(self.finger_pot_v)
+
+    def fault(self, finger: int) -> str:
+        """Finger ``finger``'s channel fault ("" = none)."""
+        return self.channel_faults[finger] if self.channel_faults else ""
+
+    def finger(self, i: int) -> SensorReading:
+        """Finger ``i``'s reading as one-finger hardware gives it (the hand's pedal and
+        kill); a faulted channel reads NaN volts, which calibration refuses."""
+        if self.fault(i):
+            return SensorReading(self.t_s, math.nan, math.nan, self.foot_switch_pressed, self.kill)
+        return SensorReading(
+            self.t_s,
+            self.finger_pot_v[i],
+            self.drum_pot_v[i],
+            self.foot_switch_pressed,
+            self.kill,
+        )
+
+
+class HandDevice(abc.ABC):
+    """A backend for N fingers (1..5): one read of every finger, one write of every drum.
+
+    Per cycle, in this order: ``read_hand(t_s)`` then ``write_hand(commands)``
+    with one :func:`checked_command`-validated :class:`ActuatorCommand` per
+    finger (finger i's in slot i). The servo limits are per finger
+    (``servo_min_v[i]``, ``servo_max_v[i]``). Raising :class:`DeviceError`
+    fails the whole hand (the loop goes safe); a fault of one finger's channel
+    is reported in :attr:`HandReading.channel_faults` instead. ``close`` leaves
+    every motor off. A one-finger :class:`Device` is a hand of one through
+    :class:`OneFingerHand`.
+    """
+
+    name: str = "abstract-hand"
+
+    @property
+    @abc.abstractmethod
+    def fingers(self) -> int:
+        """N, the fingers this device drives."""
+
+    @property
+    def servo_min_v(self) -> tuple[float, ...]:
+        return (0.0,) * self.fingers
+
+    @property
+    def servo_max_v(self) -> tuple[float, ...]:
+        return (5.0,) * self.fingers
+
+    @abc.abstractmethod
+    def read_hand(self, t_s: float) -> HandReading:
+        """Sample every finger's sensors at loop time ``t_s`` (s)."""
+
+    @abc.abstractmethod
+    def write_hand(self, commands: tuple[ActuatorCommand, ...]) -> None:
+        """Apply finger i's ``commands[i]`` until the next call."""
+
+    def close(self) -> None:  # noqa: B027 - optional hook
+        """Release the hardware, every motor off."""
+
+    def __enter__(self) -> HandDevice:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class OneFingerHand(HandDevice):
+    """Today's one-finger :class:`Device` seen as a hand of one (finger 0)."""
+
+    def __init__(self, device: Device) -> None:
+        self.device = device
+        self.name = device.name
+
+    @property
+    def fingers(self) -> int:
+        return 1
+
+    @property
+    def servo_min_v(self) -> tuple[float, ...]:
+        return (self.device.servo_min_v,)
+
+    @property
+    def servo_max_v(self) -> tuple[float, ...]:
+        return (self.device.servo_max_v,)
+
+    def read_hand(self, t_s: float) -> HandReading:
+        r = self.device.read(t_s)
+        return HandReading(
+            r.t_s, (r.finger_pot_v,), (r.drum_pot_v,), r.foot_switch_pressed, r.kill
+        )
+
+    def write_hand(self, commands: tuple[ActuatorCommand, ...]) -> None:
+        if len(commands) != 1:
+            raise ValueError(f"a one-finger device takes one command, got {len(commands)}")
+        self.device.write(commands[0])
+
+    def close(self) -> None:
+        self.device.close()
+
+
+__all__ += ["HandDevice", "HandReading", "OneFingerHand"]
