@@ -16,6 +16,7 @@ The shell (exit codes, ``--version``, ``-v``/``-q``, ``--seconds``,
 from __future__ import annotations
 
 import argparse
+import copy
 import logging
 import sys
 from collections.abc import Sequence
@@ -57,6 +58,8 @@ FLAG_RANGES = FlagRanges({
     "--ramp": Range(0, 10, "s"),
     "--retract": Range(0, 10, "s"),
     "--max-force-percent": Range(0, 100, "%"),
+    "--fingers": Range(1, 5, "fingers", whole=True),
+    "--finger-stagger": Range(0, 10, "s"),
 })
 
 
@@ -67,6 +70,14 @@ def _key_value(text: str) -> tuple[str, str]:
     if not sep or not key:
         raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
     return key, value.strip()
+
+
+def _finger_item(text: str) -> tuple[int, str]:
+    """``I:REST`` of --finger-param / --sensor-fault (I a finger number 0..4)."""
+    head, sep, rest = text.partition(":")
+    if not sep or not head.strip().isdigit() or not 0 <= int(head) < 5:
+        raise argparse.ArgumentTypeError(f"expected FINGER:..., FINGER 0..4, got {text!r}")
+    return int(head), rest.strip()
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -173,6 +184,47 @@ def build_parser() -> argparse.ArgumentParser:
         default=1000.0,
         says="1000, a geared DC motor; 0 = unlimited, which lets the force-limited servo "
         "overshoot on large swings; a --scene names its own effects instead",
+    )
+
+    hand = p.add_argument_group(
+        "hand (several fingers; the simulated device only)",
+        "N finger channels over one framed link: each finger its own calibration, drum "
+        "map, controller, safety and log columns (finger0_beta_deg, ...); one foot switch "
+        "and one kill for the hand. A finger whose sensor fails goes safe alone; the hand "
+        "goes safe on link loss or STOP. vr-pc must accept the N (else exit 6).",
+    )
+    FLAG_RANGES.add(
+        hand,
+        "--fingers",
+        "N",
+        "fingers driven; 1 is today's single-byte exchange, 2..5 travel in frames",
+        default=1,
+    )
+    FLAG_RANGES.add(
+        hand,
+        "--finger-stagger",
+        "S",
+        "finger i's operator starts i * S seconds after finger 0's (fingers arriving one "
+        "after another)",
+        default=0.1,
+    )
+    hand.add_argument(
+        "--finger-param",
+        type=_finger_item,
+        action="append",
+        default=[],
+        metavar="I:KEY=VALUE",
+        help="an operator parameter for finger I only (0-based; repeatable), over "
+        "--operator-param, e.g. 2:press_deg=70",
+    )
+    hand.add_argument(
+        "--sensor-fault",
+        type=_finger_item,
+        action="append",
+        default=[],
+        metavar="I:T",
+        help="simulated fault: finger I's bend pot reads 6 V (out of range) from T s on "
+        "(repeatable; a test of channel isolation)",
     )
 
     cal = p.add_argument_group("calibration")
@@ -353,6 +405,101 @@ def build_controller(args: argparse.Namespace):
     return make_controller(name, lead_deg=args.lead)
 
 
+def _hand_problem(args: argparse.Namespace) -> str:
+    """Why the hand flags do not fit the rest of the command line ("" when they do)."""
+    n = args.fingers
+    checks = (("--finger-param", args.finger_param), ("--sensor-fault", args.sensor_fault))
+    for flag, items in checks:
+        bad = sorted({i for i, _ in items if i >= n})
+        if bad:
+            return f"{flag}: finger {bad[0]} does not exist with --fingers {n} (fingers 0..{n - 1})"
+    if args.sensor_fault and args.device != "simulated":
+        return "--sensor-fault needs the simulated device"
+    if n == 1:
+        return ""
+    if args.device != "simulated":
+        return (
+            f"--fingers {n}: the {args.device!r} device drives one finger; several fingers "
+            "need --device simulated"
+        )
+    if args.scene:
+        return f"--fingers {n}: a --scene describes one finger; use --operator instead"
+    if args.calibrate in ("interactive", "nominal"):
+        return (
+            f"--fingers {n}: --calibrate {args.calibrate} is one finger's; the simulated "
+            "hand is calibrated scripted (or --calibration FILE, used for every finger)"
+        )
+    return ""
+
+
+def _open_hand(args: argparse.Namespace, options: dict[str, object]):
+    """The simulated hand: --operator for every finger, finger i's --finger-param over
+    it, started i * --finger-stagger later, --sensor-fault hooks."""
+    from simulation.hand_device import staggered_hand
+
+    from .simulated import make_operator
+
+    base = dict(options["operator_params"])  # type: ignore[arg-type]
+    scripts = []
+    for i in range(args.fingers):
+        mine = [kv for f, kv in args.finger_param if f == i]
+        pairs = [_key_value(kv) for kv in mine]
+        params = {**base, **operator_params(args.operator, pairs)} if pairs else base
+        scripts.append(make_operator(args.operator, **params))
+    hooks: list[list] = [[] for _ in range(args.fingers)]
+    for i, t_text in args.sensor_fault:
+        hooks[i].append(_pot_fault(FLAG_RANGES_FAULT.check(f"--sensor-fault {i}:T", t_text)))
+    world = {k: v for k, v in options.items() if k == "slew_limit_m_per_s"}
+    return staggered_hand(scripts, stagger_s=args.finger_stagger, sensor_hooks=hooks, **world)
+
+
+#: The time of a --sensor-fault, s.
+FLAG_RANGES_FAULT = Range(0, 3600, "s")
+
+
+def _pot_fault(from_s: float):
+    """A sensor hook: the bend pot (channel 0) reads 6 V, out of range, from ``from_s`` on."""
+
+    def hook(volts: float, channel: int, t_s: float) -> float:
+        return 6.0 if channel == 0 and t_s >= from_s else volts
+
+    return hook
+
+
+def _await_fingers(endpoint, fingers: int) -> list:
+    """After the handshake: wait until vr-pc answered the offer of ``fingers``.
+
+    Returns the other events. Raises HandshakeRefused on a refusal (its reason names
+    what to start instead) or when the display left the offer unanswered (it predates
+    frames); HandshakeTimeout if nothing is settled in twice the coding window.
+    """
+    import time
+
+    from protocol import FingersAgreed, LinkError
+    from shared.endpoint import HandshakeRefused, HandshakeTimeout
+
+    c = endpoint.connection
+    others: list = []
+    end = time.monotonic() + 2 * c.coding_window_s + 0.5
+    while time.monotonic() < end:
+        for ev in endpoint.poll(0.02):
+            if isinstance(ev, LinkError):
+                raise HandshakeRefused(ev.reason)
+            if isinstance(ev, FingersAgreed):
+                if ev.fingers != fingers:
+                    raise HandshakeRefused(
+                        f"{ev.message}; this haptic-pc drives {fingers} fingers: start a "
+                        f"vr-pc that shows {fingers}, or haptic-pc with --fingers 1"
+                    )
+                return others
+            others.append(ev)
+        if c.fingers_settled:
+            if c.fingers != fingers:  # pragma: no cover - FingersAgreed says so first
+                raise HandshakeRefused(f"vr-pc agreed {c.fingers} fingers, not {fingers}")
+            return others
+    raise HandshakeTimeout(f"vr-pc did not answer the offer of {fingers} fingers")
+
+
 def _run(args: argparse.Namespace, log: logging.Logger, signals: app.StopSignals) -> int:
     import protocol
     from shared.device import DeviceError
@@ -412,6 +559,11 @@ def _run(args: argparse.Namespace, log: logging.Logger, signals: app.StopSignals
         )
 
     # -- device ----------------------------------------------------------------
+    fingers = args.fingers
+    problem = _hand_problem(args)
+    if problem:
+        log.error("%s", problem)
+        return app.ExitCode.CONFIG
     options: dict[str, object] = {}
     if args.device == "simulated":
         try:
@@ -444,7 +596,13 @@ def _run(args: argparse.Namespace, log: logging.Logger, signals: app.StopSignals
             "loop_rate_hz": args.rate,
         }
     try:
-        device = open_device(args.device, **options)
+        if fingers > 1:
+            device = _open_hand(args, options)
+        else:
+            device = open_device(args.device, **options)
+    except ValueError as exc:  # a hand's per-finger operator parameter
+        log.error("%s", exc)
+        return app.ExitCode.CONFIG
     except DeviceError as exc:
         log.error("%s", exc)
         # a bad scene file, operator parameter or log path is a configuration error
@@ -488,14 +646,34 @@ def _run(args: argparse.Namespace, log: logging.Logger, signals: app.StopSignals
             log.error(f"calibration refused: {exc}")
             return app.ExitCode.CONFIG
 
-        core = HapticCore(
-            cal,
-            controller,
-            pwm=make_modulator(args.pwm),
-            config=config,
-            servo_min_v=device.servo_min_v,
-            servo_max_v=device.servo_max_v,
-        )
+        if fingers == 1:
+            core = HapticCore(
+                cal,
+                controller,
+                pwm=make_modulator(args.pwm),
+                config=config,
+                servo_min_v=device.servo_min_v,
+                servo_max_v=device.servo_max_v,
+            )
+        else:
+            from .hand import HandCore
+
+            # one channel per finger: its own controller, PWM, safety and calibration
+            # (the simulated fingers are identical hardware: the calibration recorded
+            # once is each finger's own copy)
+            core = HandCore(
+                [
+                    HapticCore(
+                        copy.deepcopy(cal),
+                        controller if i == 0 else build_controller(args),
+                        pwm=make_modulator(args.pwm),
+                        config=config,
+                        servo_min_v=device.servo_min_v[i],
+                        servo_max_v=device.servo_max_v[i],
+                    )
+                    for i in range(fingers)
+                ]
+            )
 
         # -- link ------------------------------------------------------------------
         try:
@@ -507,7 +685,7 @@ def _run(args: argparse.Namespace, log: logging.Logger, signals: app.StopSignals
             endpoint = Endpoint(
                 link,
                 protocol.HapticConnection(
-                    coding=controller.needs_coding, watchdog_s=safety.watchdog_s
+                    coding=controller.needs_coding, watchdog_s=safety.watchdog_s, fingers=fingers
                 ),
             )
             print(
@@ -519,11 +697,14 @@ def _run(args: argparse.Namespace, log: logging.Logger, signals: app.StopSignals
                     exchange_every=every,
                     exchange_hz=f"{args.rate / every:.2f}",
                     device=device.name,
+                    **({"fingers": fingers} if fingers > 1 else {}),
                 ),
                 flush=True,
             )
             try:
                 early = endpoint.initiate_handshake(args.handshake_timeout)
+                if fingers > 1:
+                    early += _await_fingers(endpoint, fingers)
             except (HandshakeTimeout, HandshakeRefused) as exc:
                 log.error("%s", exc)
                 return app.ExitCode.HANDSHAKE
@@ -537,27 +718,47 @@ def _run(args: argparse.Namespace, log: logging.Logger, signals: app.StopSignals
                 else "vr-pc did not answer the coding announcement"
             )
             log.info("handshake done on %s (coding %s: %s)", args.port, coding, answer)
+            if fingers > 1:
+                log.info("vr-pc accepts %d fingers: framed exchange", fingers)
             del early  # commands before the loop started are stale
 
-            cycle_log = CycleLog(args.log) if args.log else None
+            if not args.log:
+                cycle_log = None
+            elif fingers == 1:
+                cycle_log = CycleLog(args.log)
+            else:
+                from .hand_log import HandCycleLog
+
+                cycle_log = HandCycleLog(args.log, fingers)
             if cycle_log is not None:
                 try:
-                    write_run_metadata(
-                        args.log,
-                        run_metadata(
-                            controller=controller.name,
-                            rate_hz=args.rate,
-                            exchange_every=every,
-                            device=device.name,
-                            port=args.port,
-                            operator=args.operator if args.device == "simulated" else None,
-                            operator_params=options.get("operator_params"),  # type: ignore
-                            scene=options.get("scene"),  # type: ignore
-                        ),
+                    meta = run_metadata(
+                        controller=controller.name,
+                        rate_hz=args.rate,
+                        exchange_every=every,
+                        device=device.name,
+                        port=args.port,
+                        operator=args.operator if args.device == "simulated" else None,
+                        operator_params=options.get("operator_params"),  # type: ignore
+                        scene=options.get("scene"),  # type: ignore
                     )
+                    if fingers > 1:
+                        meta.update(
+                            fingers=fingers,
+                            finger_stagger_s=args.finger_stagger,
+                            finger_params=[f"{i}:{kv}" for i, kv in args.finger_param],
+                            log_layout="hand: t_s, foot_switch, kill, then finger{i}_* columns",
+                        )
+                    write_run_metadata(args.log, meta)
                 except OSError as exc:
                     log.warning("--log: run metadata not written: %s", exc)
-            loop = RealTimeLoop(
+            if fingers > 1:
+                from .hand_loop import HandLoop
+
+                loop_class = HandLoop
+            else:
+                loop_class = RealTimeLoop
+            loop = loop_class(
                 core,
                 device,
                 endpoint,
@@ -597,6 +798,24 @@ def _run(args: argparse.Namespace, log: logging.Logger, signals: app.StopSignals
                 "stop_runs": st.stop_runs,
                 "silences": st.silences,
             }
+            if fingers > 1:
+                stats["fingers"] = fingers
+                stats["link"].update(
+                    frames_sent=st.frames_sent,
+                    frames_received=st.frames_received,
+                    frames_lost=st.frames_lost,
+                    announcement_frames=st.announcement_frames,
+                )
+                stats["finger_channels"] = [
+                    {
+                        "finger": i,
+                        "rejected_commands": c.rejected_commands,
+                        "last_mode": (
+                            outcome.last.fingers[i].mode.value if outcome.last else None
+                        ),
+                    }
+                    for i, c in enumerate(core.cores)
+                ]
             app.report_stats(stats, args.stats_json, log)
             return outcome.exit_code
 

@@ -43,7 +43,7 @@ from shared.device import SensorReading
 
 from .core import CycleResult
 
-__all__ = ["COLUMNS", "CycleLog"]
+__all__ = ["COLUMNS", "CycleLog", "row_cells"]
 
 COLUMNS = (
     "t_s",
@@ -88,30 +88,7 @@ class CycleLog:
 
     def write(self, reading: SensorReading, res: CycleResult) -> None:
         """Append the row for one cycle."""
-        c = res.command
-        row = (
-            _f(res.t_s, 6),
-            _f(reading.finger_pot_v, 5),
-            _f(reading.drum_pot_v, 5),
-            _f(res.beta_deg, 3),
-            _f(res.beta_dot_deg_s, 2),
-            _f(res.drum_deg, 3),
-            _f(res.gamma_deg, 3),
-            res.mode.value,
-            _opt(res.last_command_byte),
-            _opt(res.force_percent),
-            _f(res.duty, 4),
-            c.mode.value,
-            "1" if c.motor_on else "0",
-            _f(c.servo_target_v, 5),
-            _opt(res.report_byte),
-            "1" if res.foot_switch else "0",
-            "1" if res.kill else "0",
-            "1" if res.watchdog else "0",
-            "1" if res.armed else "0",
-            "1" if res.clamped else "0",
-        )
-        self._file.write(",".join(row) + "\n")
+        self._file.write(",".join(row_cells(reading, res)) + "\n")
         self.rows += 1
 
     def close(self) -> None:
@@ -123,3 +100,30 @@ class CycleLog:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def row_cells(reading: SensorReading, res: CycleResult) -> tuple[str, ...]:
+    """One cycle's cells, in :data:`COLUMNS` order."""
+    c = res.command
+    return (
+        _f(res.t_s, 6),
+        _f(reading.finger_pot_v, 5),
+        _f(reading.drum_pot_v, 5),
+        _f(res.beta_deg, 3),
+        _f(res.beta_dot_deg_s, 2),
+        _f(res.drum_deg, 3),
+        _f(res.gamma_deg, 3),
+        res.mode.value,
+        _opt(res.last_command_byte),
+        _opt(res.force_percent),
+        _f(res.duty, 4),
+        c.mode.value,
+        "1" if c.motor_on else "0",
+        _f(c.servo_target_v, 5),
+        _opt(res.report_byte),
+        "1" if res.foot_switch else "0",
+        "1" if res.kill else "0",
+        "1" if res.watchdog else "0",
+        "1" if res.armed else "0",
+        "1" if res.clamped else "0",
+    )

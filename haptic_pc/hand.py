@@ -35,6 +35,7 @@ display keeps showing it where it last was), 0 before any.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
@@ -47,7 +48,7 @@ from protocol import (
     Status,
     StatusCode,
 )
-from shared.device import ActuatorCommand, HandReading, safe_command
+from shared.device import ActuatorCommand, DriveMode, HandReading, safe_command
 
 from .controllers import ControlMode
 from .core import CoreConfig, CycleResult, HapticCore
@@ -61,6 +62,71 @@ MODE_CODES = {
     ControlMode.FORCE: StatusCode.MODE_FORCE,
     ControlMode.SAFE: StatusCode.MODE_SAFE,
 }
+
+
+class ChannelCheck:
+    """One finger channel's plausibility check, before its core sees the reading.
+
+    * **out of range**: the bend pot beyond its calibrated span by more than
+      ``margin_deg`` worth of volts (a broken wire reads the rail; the
+      calibration would clamp it to a plausible 0 or 180 deg), or the drum pot
+      beyond its map by as much;
+    * **stuck drum encoder**: under position control the drum reading stays more
+      than ``stuck_error_deg`` from the target and does not move for
+      ``stuck_s`` (a drum that moves, however slowly, is not stuck). Latched:
+      a stuck encoder does not heal; the finger stays safe until restart.
+
+    :meth:`fault` returns why the channel is not to be trusted ("" = fine).
+    """
+
+    def __init__(
+        self,
+        calibration,
+        *,
+        margin_deg: float = 30.0,
+        stuck_error_deg: float = 20.0,
+        stuck_s: float = 0.5,
+    ) -> None:
+        f = calibration.finger
+        span = abs(f.v_high - f.v_low) * margin_deg / protocol.BETA_MAX_DEG
+        self._finger_v = (min(f.v_low, f.v_high) - span, max(f.v_low, f.v_high) + span)
+        dv = calibration.drum.volts
+        dspan = abs(dv[-1] - dv[0]) * margin_deg / protocol.BETA_MAX_DEG
+        self._drum_v = (min(dv) - dspan, max(dv) + dspan)
+        self.calibration = calibration
+        self.stuck_error_deg = stuck_error_deg
+        self.stuck_s = stuck_s
+        self.latched = ""
+        self._stuck_since: float | None = None
+        self._stuck_v = math.nan
+
+    def fault(self, t_s: float, finger_v: float, drum_v: float, last: CycleResult | None) -> str:
+        if self.latched:
+            return self.latched
+        lo, hi = self._finger_v
+        if math.isfinite(finger_v) and not lo <= finger_v <= hi:
+            return f"bend pot out of range: {finger_v:.3f} V outside {lo:.3f}..{hi:.3f} V"
+        lo, hi = self._drum_v
+        if math.isfinite(drum_v) and not lo <= drum_v <= hi:
+            return f"drum pot out of range: {drum_v:.3f} V outside {lo:.3f}..{hi:.3f} V"
+        far = (
+            last is not None
+            and last.command.mode is DriveMode.POSITION
+            and math.isfinite(drum_v)
+            and abs(last.gamma_deg - self.calibration.drum.deg_for_volts(drum_v))
+            > self.stuck_error_deg
+        )
+        if not far or drum_v != self._stuck_v:
+            self._stuck_since = t_s if far else None
+            self._stuck_v = drum_v
+            return ""
+        if self._stuck_since is not None and t_s - self._stuck_since >= self.stuck_s:
+            self.latched = (
+                f"drum encoder stuck at {drum_v:.3f} V for {t_s - self._stuck_since:.2f} s "
+                f"while the drum was driven to {last.gamma_deg:.1f} deg (latched until restart)"
+            )
+            return self.latched
+        return ""
 
 
 @dataclass(frozen=True, slots=True)
@@ -143,6 +209,10 @@ class HandCore:
                 )
         self.cores = cores
         self._last_sent = [0] * len(cores)
+        #: each finger's plausibility check (its own calibration's ranges)
+        self.checks = tuple(ChannelCheck(c.calibration) for c in cores)
+        self._last: list[CycleResult | None] = [None] * len(cores)
+        self._faults = [""] * len(cores)
 
     @property
     def fingers(self) -> int:
@@ -193,9 +263,29 @@ class HandCore:
             raise ValueError(f"the hand reading has {reading.fingers} fingers, the hand {n}")
         heard = bool(received) if heard is None else heard
         per = self._split(received)
+        faults = []
+        for i, check in enumerate(self.checks):
+            why = reading.fault(i) or check.fault(
+                reading.t_s, reading.finger_pot_v[i], reading.drum_pot_v[i], self._last[i]
+            )
+            faults.append(why)
+        if any(faults):
+            reading = replace(reading, channel_faults=tuple(faults))
         results = tuple(
             core.cycle(reading.finger(i), per[i], heard=heard) for i, core in enumerate(self.cores)
         )
+        notes: list[tuple[int, str]] = []
+        for i, why in enumerate(faults):
+            if bool(why) != bool(self._faults[i]):
+                notes.append((i, f"channel fault: {why}; this finger goes safe alone"
+                              if why else "channel fault cleared"))  # fmt: skip
+            self._faults[i] = why
+        self._last = list(results)
+        if notes:
+            results = tuple(
+                replace(r, events=r.events + tuple(t for j, t in notes if j == i))
+                for i, r in enumerate(results)
+            )
         frame = modes = None
         if results[0].report_byte is not None:
             betas = []
@@ -214,5 +304,5 @@ class HandCore:
             mode_frame=modes,
             foot_switch=bool(reading.foot_switch_pressed),
             kill=bool(reading.kill),
-            channel_faults=reading.channel_faults,
+            channel_faults=tuple(faults) if any(faults) else (),
         )

@@ -154,6 +154,18 @@ class Endpoint:
             msg = protocol.decode_command(msg)
         return c.send(msg, now)
 
+    def prepare_frame(self, betas, now_s: float | None = None) -> bytes:
+        """haptic_pc, N >= 2 fingers agreed: the bytes of a report frame (one beta per
+        finger), registered with the connection (its reply frame's FIFO slot)."""
+        c = self.connection
+        if not isinstance(c, HapticConnection):
+            raise RuntimeError("report frames are haptic_pc's (a HapticConnection)")
+        return c.send_frame(betas, self._clock() if now_s is None else now_s)
+
+    def prepare_announcement_frame(self, messages) -> bytes:
+        """The bytes of an announcement frame (one status message per finger)."""
+        return self.connection.send_announcement_frame(messages)
+
     def write(self, data: bytes) -> None:
         """Write bytes prepared by :meth:`prepare`. Raises :class:`LinkLost`."""
         self._write(data)
