@@ -57,11 +57,20 @@ class CycleTrace:
         return len(self.t_s)
 
 
-def read_cycle_log(path: str | Path) -> CycleTrace:
-    """Read haptic_pc's CSV cycle log (``--log``). A torn last row is skipped."""
+def read_cycle_log(path: str | Path, finger: int | None = None) -> CycleTrace:
+    """Read haptic_pc's CSV cycle log (``--log``). A torn last row is skipped.
+
+    ``finger``: in a hand's log (``haptic-pc --fingers N``), finger ``finger``'s
+    columns (0-based; :func:`haptic_pc.hand_log.finger_rows`).
+    """
     t, beta, report, mode, motor, wd, drum, force = [], [], [], [], [], [], [], []
     with open(path, newline="") as f:
-        rows = csv.DictReader(f)
+        if finger is None:
+            rows = csv.DictReader(f)
+        else:
+            from haptic_pc.hand_log import finger_rows
+
+            rows = finger_rows(path, finger)
         for row in rows:
             if None in row.values() or None in row:
                 continue  # a row cut short (or run on) by a crash

@@ -44,15 +44,27 @@ class ReplayDevice(Device):
     Args:
         path: the CSV log.
         keep_commands: remember every command written (for comparisons).
+        finger: in a hand's log (:mod:`haptic_pc.hand_log`), the finger to replay
+            (0-based; its ``finger{i}_*`` columns with the hand's pedal and kill);
+            None: a one-finger log.
     """
 
     name = "replay"
 
-    def __init__(self, path: str | Path, *, keep_commands: bool = True) -> None:
+    def __init__(
+        self, path: str | Path, *, keep_commands: bool = True, finger: int | None = None
+    ) -> None:
         self.path = Path(path)
         try:
-            with open(self.path, newline="") as f:
-                rows = list(csv.DictReader(f))
+            if finger is None:
+                with open(self.path, newline="") as f:
+                    rows = list(csv.DictReader(f))
+            else:
+                from .hand_log import finger_rows
+
+                rows = finger_rows(self.path, finger)
+        except ValueError as exc:
+            raise ReplayError(str(exc)) from exc
         except OSError as exc:
             raise ReplayError(f"cannot read replay log {str(self.path)!r}: {exc}") from exc
         if not rows:
