@@ -16,6 +16,18 @@ For each controller run:
 
 ``--compare`` runs DECAFF-A, DECAFF-B and traditional one after another on
 the same surface and prints them side by side.
+
+``--fingers N`` (2..5) runs a hand over the same one cable: haptic-pc drives N
+finger channels in frames, each finger tapping its own surface of the grasped
+object (``--surfaces``, default ``--surface`` for all), finger i started
+``i * --finger-stagger`` s after finger 0; the readout names the finger of each
+press, and the summary gains ``fingers`` (per finger: ``contact_error_deg``,
+``max_penetration_deg``, ``oscillation_deg``, ...) while its existing keys
+describe the whole hand (the worst finger for each error). The display end is
+vr-pc when it speaks frames (``vr-pc --fingers``), otherwise
+``shared.framed_peer``'s display role (frames answered, no contact model: the
+figures then describe the link, not a grasp), which the summary says in
+``display``.
 """
 
 from __future__ import annotations
@@ -33,6 +45,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from demo.hand import finger_surfaces, finger_view, hand_operator_args, hand_summary
 from demo.readout import (
     CLEAR_LINE,
     LogFollower,
@@ -86,6 +99,25 @@ def build_parser() -> argparse.ArgumentParser:
         help="operator script parameter, passed to haptic-pc",
     )
     p.add_argument("--pace", action="store_true", help="model the 9600-baud wire time")
+    p.add_argument(
+        "--fingers",
+        type=int,
+        default=1,
+        help="fingers of the hand, 1..5 (2..5 travel in frames over the one cable; 1 is "
+        "today's demo exactly)",
+    )
+    p.add_argument(
+        "--surfaces",
+        metavar="DEG,DEG,...",
+        help="--fingers N: each finger's surface on the grasped object, deg (default: "
+        "--surface for every finger)",
+    )
+    p.add_argument(
+        "--finger-stagger",
+        type=float,
+        default=0.1,
+        help="--fingers N: finger i starts its taps i * S seconds after finger 0",
+    )
     p.add_argument(
         "--device",
         choices=("simulated", "firmata"),
@@ -146,6 +178,9 @@ class Run:
         self.screenshot = out / f"vr_{controller}.png"
         self.plot_path = out / f"plot_{controller}.png"
         self.plot_note: str | None = None
+        self.fingers = args.fingers
+        self.surfaces = args.finger_surfaces
+        self.display_kind = "vr-pc"
 
     def _spawn(self, cmd: list[str], name: str, stdout=subprocess.PIPE) -> subprocess.Popen:
         err = open(self.out / f"{name}_{self.controller}.log", "wb")  # noqa: SIM115
@@ -202,6 +237,8 @@ class Run:
         if not window:
             vr += ["--headless"]
         vr += ["--pace"] if args.pace else []
+        if self.fingers > 1:
+            vr = self.hand_display(vr, a)
         self.vr = self._spawn(vr, "vr_pc")
         self.vr_ready = self._wait_line(self.vr, "READY", "vr-pc")
         haptic = [
@@ -218,9 +255,12 @@ class Run:
             str(self.log_path),
             "--no-keys",
         ]
-        operator = ["--operator", args.operator]
-        for kv in operator_params(args):
-            operator += ["--operator-param", kv]
+        if self.fingers > 1:
+            operator = self.hand_operator()
+        else:
+            operator = ["--operator", args.operator]
+            for kv in operator_params(args):
+                operator += ["--operator-param", kv]
         if args.device == "firmata":
             haptic += self.start_board(operator)
         else:
@@ -228,6 +268,26 @@ class Run:
         haptic += ["--pace"] if args.pace else []
         self.haptic = self._spawn(haptic, "haptic_pc")
         self.haptic_ready = self._wait_line(self.haptic, "READY", "haptic-pc")
+
+    def hand_display(self, vr: list[str], port: str) -> list[str]:
+        """The display end for a hand: vr-pc when it speaks frames, else framed_peer's."""
+        if vr_pc_speaks_frames():
+            self.display_kind = "vr-pc"
+            return [*vr, "--fingers", str(self.fingers)]
+        self.display_kind = "shared.framed_peer (no contact model)"
+        return [str(BIN / "python"), "-m", "shared.framed_peer", "--port", port,
+                "--role", "display", "--timeout", "3600"]  # fmt: skip
+
+    def hand_operator(self) -> list[str]:
+        """haptic-pc's operator arguments for the hand (see :mod:`demo.hand`)."""
+        args = self.args
+        if args.operator in ("tap", "tapping") and not args.operator_param:
+            return hand_operator_args(self.surfaces, args.seconds, stagger_s=args.finger_stagger)
+        out = ["--fingers", str(self.fingers), "--finger-stagger", f"{args.finger_stagger:g}",
+               "--operator", args.operator]  # fmt: skip
+        for kv in args.operator_param:
+            out += ["--operator-param", kv]
+        return out
 
     def start_board(self, operator: list[str]) -> list[str]:
         """The emulated Arduino on its own socat pair; returns haptic-pc's device arguments."""
@@ -284,7 +344,8 @@ class Run:
         """Every row of the log as it grows: a line per press (off a terminal, only
         those), and on a terminal a live status line drawn over itself."""
         follower = LogFollower(self.log_path)
-        tracker = PressTracker(self.args.surface)
+        trackers = [PressTracker(s) for s in self.surfaces]
+        hand = self.fingers > 1
         tty = sys.stdout.isatty() and not quiet
         width = terminal_width() - 1
         last_draw = 0.0
@@ -293,10 +354,13 @@ class Run:
         def take_rows() -> None:
             nonlocal latest
             for row in follower.new_rows():
-                latest = row
-                press = tracker.feed(row)
-                if press is not None and not quiet:
-                    self.say(format_press(press, self.args.surface), tty)
+                for i, tracker in enumerate(trackers):
+                    view = finger_view(row, i) if hand else row
+                    latest = view if i == 0 else latest
+                    press = tracker.feed(view)
+                    if press is not None and not quiet:
+                        who = f"finger {i} " if hand else ""
+                        self.say(who + format_press(press, self.surfaces[i]), tty)
 
         while self.haptic.poll() is None:
             time.sleep(0.05)
@@ -306,12 +370,15 @@ class Run:
                 line = f"{self.controller:<11} {status_line(latest)}"[:width]
                 print(CLEAR_LINE + line, end="", flush=True)
         take_rows()
-        press = tracker.flush()
-        if press is not None and not quiet:
-            self.say(format_press(press, self.args.surface) + " (cut short by the end)", tty)
+        for i, tracker in enumerate(trackers):
+            press = tracker.flush()
+            if press is not None and not quiet:
+                who = f"finger {i} " if hand else ""
+                text = format_press(press, self.surfaces[i]) + " (cut short by the end)"
+                self.say(who + text, tty)
         if tty:
             print(CLEAR_LINE, end="", flush=True)
-        self.presses_seen = tracker.count
+        self.presses_seen = sum(t.count for t in trackers)
 
     def say(self, line: str, tty: bool) -> None:
         """A whole line; on a terminal the live line is erased first."""
@@ -330,7 +397,10 @@ class Run:
                 f"(see {self.out / f'haptic_pc_{self.controller}.log'})"
             )
         haptic_stats = json.loads(stats_line[-1][len("STATS ") :])
-        os.killpg(self.vr.pid, signal.SIGTERM)
+        try:
+            os.killpg(self.vr.pid, signal.SIGTERM)
+        except ProcessLookupError:
+            pass  # the framed display stand-in ends at haptic-pc's STOP
         self.vr.communicate(timeout=30)
         vr_stats = json.loads(self.vr_stats.read_text()) if self.vr_stats.exists() else {}
         # the surface is vr-pc's: add it to the run metadata haptic-pc wrote beside its log
@@ -354,6 +424,8 @@ class Run:
         return summary
 
     def summary(self, haptic_stats: dict, vr_stats: dict) -> dict:
+        if self.fingers > 1:
+            return self.hand_summary(haptic_stats, vr_stats)
         trace = read_cycle_log(self.log_path)
         self.plot_note = self._plot(trace)
         # the Firmata board's 10-bit ADC holds a reading for several ms of a slow approach
@@ -362,6 +434,39 @@ class Run:
             trace.beta_deg, trace.report_byte, self.args.surface, settle_cycles=settle
         )
         contact = summarize_presses(presses, trace.beta_deg, self.args.surface)
+        return self._summary_doc(trace, contact, haptic_stats, vr_stats, settle)
+
+    def hand_summary(self, haptic_stats: dict, vr_stats: dict) -> dict:
+        """The hand's summary: the whole hand's keys and ``fingers``, one entry each."""
+        fingers, whole = hand_summary(self.log_path, self.surfaces)
+        traces = [read_cycle_log(self.log_path, finger=i) for i in range(self.fingers)]
+        notes = []
+        self.plot_paths = []
+        for i, trace in enumerate(traces):
+            path = self.out / f"plot_{self.controller}_finger{i}.png"
+            note = self._plot(trace, path, self.surfaces[i], f" finger {i}")
+            if note:
+                notes.append(note)
+            else:
+                self.plot_paths.append(path)
+        self.plot_note = notes[0] if notes else None
+        doc = self._summary_doc(traces[0], whole, haptic_stats, vr_stats, 1)
+        started = self.args.started_epoch_s
+        doc.update(
+            fingers=fingers,
+            finger_count=self.fingers,
+            surfaces_deg=self.surfaces,
+            finger_stagger_s=self.args.finger_stagger,
+            display=self.display_kind,
+            frames_lost=haptic_stats.get("link", {}).get("frames_lost"),
+            plot=fresh(self.plot_paths[0], started) if self.plot_paths else None,
+            plots=[fresh(p, started) for p in self.plot_paths],
+        )
+        return doc
+
+    def _summary_doc(
+        self, trace, contact: dict, haptic_stats: dict, vr_stats: dict, settle: int
+    ) -> dict:
         sent = trace.report_byte[(trace.report_byte >= 0) & (trace.report_byte <= 180)]
         duration = float(trace.t_s[-1] - trace.t_s[0]) if len(trace) > 1 else math.nan
         latency = vr_stats.get("reply_latency", {})
@@ -393,17 +498,20 @@ class Run:
             **({"plot_note": self.plot_note} if self.plot_note else {}),
         }
 
-    def _plot(self, trace) -> str | None:
+    def _plot(
+        self, trace, path: Path | None = None, surface: float | None = None, who: str = ""
+    ) -> str | None:
         """The beta / drum / force PNG from the cycle log; None, or why there is none."""
         from demo.plot import PlotUnavailable, plot_cycle_trace
 
+        surface = self.args.surface if surface is None else surface
         try:
             plot_cycle_trace(
                 trace,
-                self.plot_path,
+                self.plot_path if path is None else path,
                 controller=self.controller,
-                surface_deg=self.args.surface,
-                title=f"{self.controller}: surface {self.args.surface:g} deg, K "
+                surface_deg=surface,
+                title=f"{self.controller}{who}: surface {surface:g} deg, K "
                 f"{self.args.stiffness:g} N/m, B {self.args.damping:g} N s/m, S "
                 f"{self.args.exchange_hz:g} Hz",
             )
@@ -508,6 +616,35 @@ def format_table(summaries: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def format_fingers(summaries: list[dict]) -> str:
+    """Per finger of each run: contact error, max penetration, oscillation, presses."""
+    lines = [
+        f"{'':<12}{'finger':>7}{'surface':>10}{'contact error':>16}{'max penetration':>17}"
+        f"{'oscillation':>13}{'presses':>9}"
+    ]
+    for s in summaries:
+        for f in s.get("fingers", []):
+            lines.append(
+                f"{s['controller']:<12}{f['finger']:>7}{f['surface_deg']:>10.1f}"
+                f"{f['contact_error_deg']:>+12.2f} deg{f['max_penetration_deg']:>13.2f} deg"
+                f"{f['oscillation_deg']:>9.2f} deg{f['presses']:>9d}"
+            )
+        if s.get("display", "vr-pc") != "vr-pc":
+            lines.append(f"{'':<12}(display: {s['display']})")
+    return "\n".join(lines)
+
+
+def vr_pc_speaks_frames() -> bool:
+    """vr-pc on this installation offers --fingers (it answers report frames)."""
+    try:
+        out = subprocess.run(
+            [str(BIN / "vr-pc"), "--help"], capture_output=True, text=True, timeout=60
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return "--fingers" in out.stdout
+
+
 def run_folder(base: Path, now: datetime.datetime | None = None) -> Path:
     """A new folder for this run under ``base`` (``YYYYmmdd-HHMMSS``, with ``-2``, ``-3``
     ... if taken), and ``base/latest`` pointed at it."""
@@ -563,6 +700,24 @@ def main(argv: list[str] | None = None) -> int:
     if not 0 <= args.surface <= 180:
         print("demo: --surface must be in 0..180 deg", file=sys.stderr)
         return 2
+    if not 1 <= args.fingers <= 5:
+        print("demo: --fingers must be in 1..5", file=sys.stderr)
+        return 2
+    if not (math.isfinite(args.finger_stagger) and 0 <= args.finger_stagger <= 10):
+        print("demo: --finger-stagger must be in 0..10 s", file=sys.stderr)
+        return 2
+    if args.fingers > 1 and args.device != "simulated":
+        print("demo: --fingers > 1 needs --device simulated (the board drives one finger)",
+              file=sys.stderr)  # fmt: skip
+        return 2
+    if args.surfaces and args.fingers == 1:
+        print("demo: --surfaces is for --fingers 2..5 (one finger: --surface)", file=sys.stderr)
+        return 2
+    try:
+        args.finger_surfaces = finger_surfaces(args.surface, args.fingers, args.surfaces)
+    except ValueError as exc:
+        print(f"demo: {exc}", file=sys.stderr)
+        return 2
     args.started_epoch_s = time.time()
     args.run_dir = run_folder(args.out)
     controllers = COMPARE if args.compare else (args.controller,)
@@ -570,6 +725,13 @@ def main(argv: list[str] | None = None) -> int:
         f"surface {args.surface:g} deg, K {args.stiffness:g} N/m, B {args.damping:g} N s/m, "
         f"S {args.exchange_hz:g} Hz, operator '{args.operator}', device {args.device}"
         + (f" ({args.board_baud} baud)" if args.device == "firmata" else "")
+        + (
+            f", {args.fingers} fingers on surfaces "
+            + ",".join(f"{s:g}" for s in args.finger_surfaces)
+            + " deg"
+            if args.fingers > 1
+            else ""
+        )
         + f"; output in {args.run_dir} ({args.out / 'latest'})",
         flush=True,
     )
@@ -588,7 +750,10 @@ def main(argv: list[str] | None = None) -> int:
     print(format_table(summaries))
     print()
     print(format_legend())
-    plots = [s["plot"] for s in summaries if s.get("plot")]
+    if args.fingers > 1:
+        print()
+        print(format_fingers(summaries))
+    plots = [p for s in summaries for p in (s.get("plots") or [s.get("plot")]) if p]
     if plots:
         print("beta / drum / force plots: " + ", ".join(plots))
     for s in summaries:
