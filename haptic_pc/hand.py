@@ -159,8 +159,23 @@ class HandCycleResult:
 
     @property
     def events(self) -> tuple[str, ...]:
-        """Every finger's operator messages, each prefixed ``finger i:`` (0-based)."""
-        return tuple(f"finger {i}: {e}" for i, r in enumerate(self.fingers) for e in r.events)
+        """Every finger's operator messages, each prefixed with the fingers it concerns
+        (0-based): ``finger 1: ...``, ``fingers 0, 2: ...``, or ``all fingers: ...``
+        when every finger said the same (a link watchdog trips on all at once)."""
+        who: dict[str, list[int]] = {}
+        for i, r in enumerate(self.fingers):
+            for e in r.events:
+                who.setdefault(e, []).append(i)
+        out = []
+        n = len(self.fingers)
+        for e, fingers in who.items():
+            if n > 1 and len(fingers) == n:
+                out.append(f"all fingers: {e}")
+            elif len(fingers) == 1:
+                out.append(f"finger {fingers[0]}: {e}")
+            else:
+                out.append(f"fingers {', '.join(map(str, fingers))}: {e}")
+        return tuple(out)
 
     @property
     def peer_stopped(self) -> bool:

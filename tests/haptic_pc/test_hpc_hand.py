@@ -9,6 +9,7 @@ cycle of delay each way. No clock, no port.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import pytest
 
@@ -414,3 +415,22 @@ def test_simulated_hand_fingers_are_independent_worlds() -> None:
     assert d.intent_deg(0.7) == pytest.approx(scripts[0].intent_deg(0.7 - 0.5))
     with pytest.raises(ValueError, match="1..5"):
         staggered_hand(tap_scripts() * 2)
+
+
+def test_events_name_the_fingers_they_concern(calibration) -> None:
+    device = staggered_hand(tap_scripts())
+    core = hand_core(calibration, device)
+    res = core.cycle(device.read_hand(0.0))
+    fingers = tuple(
+        replace(r, events=ev)
+        for r, ev in zip(res.fingers, (("a", "b"), ("a",), ("a", "c")), strict=True)
+    )
+    assert replace(res, fingers=fingers).events == (
+        "all fingers: a",
+        "finger 0: b",
+        "finger 2: c",
+    )
+    fingers = tuple(
+        replace(r, events=ev) for r, ev in zip(res.fingers, (("x",), (), ("x",)), strict=True)
+    )
+    assert replace(res, fingers=fingers).events == ("fingers 0, 2: x",)
