@@ -94,7 +94,7 @@ EXIT_MEANINGS: dict[ExitCode, str] = {
     ExitCode.DEVICE: "this machine's own hardware failed or is missing: haptic-pc's device "
     "(data-acquisition board), vr-pc's display (use --headless, xvfb-run or --no-window)",
     ExitCode.HANDSHAKE: "no start-up handshake within --handshake-timeout (haptic-pc: no "
-    "HELLO_ACK, or the coding refused; vr-pc: no HELLO)",
+    "HELLO_ACK, or the coding or the finger count refused; vr-pc: no HELLO)",
     ExitCode.INTERRUPTED: "stopped by SIGINT/SIGTERM (Ctrl-C) before the run started "
     "(menu, calibration, handshake)",
 }

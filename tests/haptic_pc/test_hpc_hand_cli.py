@@ -142,3 +142,33 @@ def test_a_one_finger_display_refuses_a_three_finger_offer_exit_6(socat_pair, sp
     assert "vr_pc shows 1 finger(s) and refuses the 3" in last, last
     assert "--fingers 1" in last and "--fingers 3" in last
     assert "STATS" not in "".join(hp.lines)
+
+
+class _SilentDisplayEndpoint:
+    """An endpoint whose display acknowledged the hello and the coding but never answers
+    the finger offer (a display that predates frames)."""
+
+    def __init__(self, fingers: int) -> None:
+        import time
+
+        self.clock = time.monotonic
+        self.connection = protocol.HapticConnection(fingers=fingers, coding_window_s=0.05)
+        c = self.connection
+        c.hello(self.clock())
+        ack = bytes((int(protocol.StatusCode.HELLO_ACK), int(protocol.StatusCode.CODING_ACCEPTED)))
+        c.receive_data(ack, self.clock())
+
+    def poll(self, timeout_s: float) -> list:
+        import time
+
+        time.sleep(timeout_s)
+        return self.connection.check(self.clock())
+
+
+def test_an_unanswered_offer_is_no_handshake() -> None:
+    """haptic-pc does not quietly drive one of its N fingers: it stops (exit 6)."""
+    from haptic_pc.cli import _await_fingers
+    from shared.endpoint import HandshakeRefused
+
+    with pytest.raises(HandshakeRefused, match="unanswered .* drives 3 fingers"):
+        _await_fingers(_SilentDisplayEndpoint(3), 3)
