@@ -434,3 +434,16 @@ def test_events_name_the_fingers_they_concern(calibration) -> None:
         replace(r, events=ev) for r, ev in zip(res.fingers, (("x",), (), ("x",)), strict=True)
     )
     assert replace(res, fingers=fingers).events == ("fingers 0, 2: x",)
+
+
+def test_terminal_and_scripted_pedal_act_on_the_whole_hand() -> None:
+    from haptic_pc.loop import InputOverrides
+
+    reading = HandReading(1.0, (1.0, 2.0, 3.0), (1.0, 2.0, 3.0))
+    ov = InputOverrides(foot_switch_script=[(0.5, False)])
+    off = ov.apply(reading)
+    assert isinstance(off, HandReading) and not off.foot_switch_pressed
+    assert all(not off.finger(i).foot_switch_pressed for i in range(3))
+    ov = InputOverrides(kill=True)
+    assert all(ov.apply(reading).finger(i).kill for i in range(3))
+    assert InputOverrides().apply(reading) is reading

@@ -172,3 +172,45 @@ def test_an_unanswered_offer_is_no_handshake() -> None:
 
     with pytest.raises(HandshakeRefused, match="unanswered .* drives 3 fingers"):
         _await_fingers(_SilentDisplayEndpoint(3), 3)
+
+
+@pytest.mark.integration
+def test_a_frozen_display_makes_every_finger_safe_and_they_recover(
+    socat_pair, spawn, tmp_path
+) -> None:
+    """kill -STOP the display for 1 s mid-run: every finger's watchdog trips and its drive
+    goes off; after -CONT every finger runs again (and no stale reply is acted on)."""
+    import signal
+    import time
+
+    a, b = socat_pair
+    display = spawn(_peer(a), name="display")
+    display.wait_for_line("READY ")
+    log = tmp_path / "hand.csv"
+    hp = spawn(
+        [*HAPTIC, "--port", b, "--fingers", "3", "--operator", "tap", "--seconds", "4",
+         "--log", str(log), "--no-keys", "--realtime", "off", "--report-every", "0.2"],
+        name="haptic",
+    )  # fmt: skip
+    hp.wait_for_line("READY ", timeout_s=60)
+    deadline = time.monotonic() + 30
+    while "rate " not in hp.stderr():
+        assert time.monotonic() < deadline, hp.stderr()
+        time.sleep(0.05)
+    time.sleep(0.5)
+    display.signal(signal.SIGSTOP)
+    time.sleep(1.0)
+    display.signal(signal.SIGCONT)
+    assert hp.wait(60) == 0, hp.stderr()
+    assert display.wait(30) == 0, display.stderr()
+    err = hp.stderr()
+    assert "all fingers: link watchdog" in err and "all fingers: link recovered" in err
+    stats = json.loads(hp.wait_for_line("STATS ").removeprefix("STATS "))
+    assert stats["link"]["silences"] == 1
+    for i in range(3):
+        rows = finger_rows(log, i)[:-1]
+        tripped = [k for k, r in enumerate(rows) if r["watchdog"] == "1"]
+        assert tripped, i
+        # safe while tripped once the retract time is over, running again after it
+        assert rows[tripped[-1]]["drive"] == "off"
+        assert any(r["drive"] != "off" for r in rows[tripped[-1] + 1 :]), i
