@@ -651,8 +651,8 @@ class HapticConnection(_Connection):
             return
         reason = (
             f"vr_pc shows {refused} finger(s) and refuses the {n} this haptic_pc drives: "
-            f"start vr-pc with --fingers {n} (or without --fingers), or haptic-pc with "
-            f"--fingers {refused}"
+            f"start vr-pc with --fingers {n} (or with one --object, which follows the count), "
+            f"or haptic-pc with --fingers {refused}"
         )
         self.fingers_settled = True
         self._go(_Input.FAULT)

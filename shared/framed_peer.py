@@ -19,6 +19,12 @@ Schedules (``--schedule``):
   frames in one read) and a trickle (one byte every ``--trickle-ms``: frames
   split across reads). The display counts both kinds of read.
 
+Against a real display (vr-pc, whose answers are its contact models', not
+:func:`reply_for`), ``--replies FILE`` (haptic role) writes every reply
+received, one JSON line each (``seq``, ``betas``, ``codes``: the command
+bytes, finger 1 first), and checks only the pairing (each reply answers the
+frame it names, with that frame's betas), not the codes.
+
 Prints ``READY <port>`` once the port is open and one JSON line at the end.
 Exit codes: 0 done, 1 a mismatch or lost frame, 2 bad arguments or port,
 3 timeout, 4 the peer refused the finger count (or the link echoes).
@@ -31,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import sys
 import time
@@ -98,6 +105,15 @@ def run_haptic(link: Link, args: argparse.Namespace) -> tuple[int, dict]:
                 return EXIT_REFUSED, {"error": e.reason}
             if isinstance(e, FingersAgreed) and e.fingers != args.fingers:
                 return EXIT_REFUSED, {"error": e.message}
+    record = open(args.replies, "x", encoding="ascii") if args.replies else None  # noqa: SIM115
+    try:
+        return _exchange_frames(link, args, conn, record)
+    finally:
+        if record is not None:
+            record.close()
+
+
+def _exchange_frames(link: Link, args: argparse.Namespace, conn: HapticConnection, record):
     mismatches = 0
     rtts: list[float] = []
     k = 0
@@ -133,13 +149,20 @@ def run_haptic(link: Link, args: argparse.Namespace) -> tuple[int, dict]:
                 burst_reads += 1
             for e in conn.receive_data(data, time.monotonic()):
                 if isinstance(e, Reply):
-                    mismatches += e.command != reply_for(0, e.beta_deg)
+                    if record is None:
+                        mismatches += e.command != reply_for(0, e.beta_deg)
+                    else:
+                        _record(record, None, (e.beta_deg,), (e.command,))
                     mismatches += e.beta_deg != beta_for(k + got, 0)
                     got += 1
                 elif isinstance(e, FrameReply):
                     want = tuple(reply_for(i, b) for i, b in enumerate(e.betas_deg))
                     expect = tuple(beta_for(k + got, i) for i in range(args.fingers))
-                    mismatches += e.commands != want or e.betas_deg != expect
+                    if record is None:
+                        mismatches += e.commands != want
+                    else:
+                        _record(record, e.seq, e.betas_deg, e.commands)
+                    mismatches += e.betas_deg != expect
                     got += 1
                 elif isinstance(e, LinkError):
                     return EXIT_REFUSED, {"error": e.reason}
@@ -166,6 +189,11 @@ def run_haptic(link: Link, args: argparse.Namespace) -> tuple[int, dict]:
     }
     bad = mismatches or st.frames_lost or st.unpaired_replies or st.stale_replies
     return (EXIT_MISMATCH if bad else EXIT_OK), summary
+
+
+def _record(fh, seq: int | None, betas, commands) -> None:
+    codes = [protocol.encode_command(c) for c in commands]
+    fh.write(json.dumps({"seq": seq, "betas": list(betas), "codes": codes}) + "\n")
 
 
 def run_display(link: Link, args: argparse.Namespace) -> tuple[int, dict]:
@@ -247,6 +275,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--baud", type=int, default=DEFAULT_BAUD, help="baud rate (default 9600)")
     p.add_argument("--pace", action="store_true", help="spend the real wire time per byte")
     p.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for the peer")
+    p.add_argument(
+        "--replies",
+        metavar="FILE",
+        help="haptic: write each reply (seq, betas, codes) to FILE, one JSON line each, and "
+        "check only the pairing (a real display answers with its own contact codes)",
+    )
     return p
 
 
@@ -257,6 +291,10 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_USAGE
     if args.frames < 1 or args.burst < 1:
         print("error: --frames and --burst must be at least 1", file=sys.stderr)
+        return EXIT_USAGE
+    if args.replies and (args.role != "haptic" or os.path.exists(args.replies)):
+        why = "exists" if args.role == "haptic" else "is for --role haptic"
+        print(f"error: --replies {args.replies} {why}", file=sys.stderr)
         return EXIT_USAGE
     try:
         link = open_link(args.port, args.baud, pace=args.pace)

@@ -52,6 +52,8 @@ from .contact_model import (
 )
 from .display_state import LinkStatus, Trace
 from .exchange_log import ExchangeLog, ExchangeLogError
+from .hand_flags import HandPlan, resolve_hand
+from .hand_model import HandModel
 from .menu import MenuAborted, SceneFileError, Settings, load_scene_file, run_menu, summary
 from .responder import Responder
 from .scene import Frame, Layout, build_frame
@@ -198,6 +200,25 @@ def build_parser() -> argparse.ArgumentParser:
     )
     g.add_argument("--menu", action="store_true", help="ask for the values in a text menu first")
 
+    g = p.add_argument_group(
+        "hand (several fingers; without these flags: one finger, as always)",
+        "haptic_pc offers its finger count in the handshake; vr-pc accepts it when it "
+        "shows that many fingers (or one --object, which fits any count) and refuses "
+        "otherwise, saying which flag to change, at both ends",
+    )
+    g.add_argument(
+        "--fingers",
+        type=int,
+        metavar="N",
+        help=f"show N fingers, 1..{protocol.MAX_FINGERS} (each at --surface unless "
+        "--surfaces or --object)",
+    )
+    g.add_argument(
+        "--surfaces",
+        metavar="A1,A2,...",
+        help="each finger's surface position, deg 0..180, finger 1 first (one per finger)",
+    )
+
     g = p.add_argument_group("display")
     mode = g.add_mutually_exclusive_group()
     mode.add_argument(
@@ -264,8 +285,24 @@ def resolve_settings(args: argparse.Namespace) -> Settings:
     return Settings(surface, params)
 
 
-def _ready(port: str, settings: Settings, window: str) -> str:
+def resolve_hand_plan(args: argparse.Namespace, settings: Settings) -> HandPlan | None:
+    """The hand the flags ask for, or None (one finger). Raises ValueError (one line)."""
+    return resolve_hand(
+        fingers=args.fingers,
+        surfaces=args.surfaces,
+        surface_flag_given=args.surface is not None,
+        base=settings.surface,
+    )
+
+
+def _ready(port: str, settings: Settings, window: str, plan: HandPlan | None = None) -> str:
     s, p = settings.surface, settings.params
+    hand = {}
+    if plan is not None:
+        hand = {
+            "fingers": "follow" if plan.fingers is None else plan.fingers,
+            "surfaces_deg": ",".join(f"{x.position_deg:g}" for x in plan.surfaces),
+        }
     return app.ready_line(
         "vr_pc",
         port,
@@ -274,6 +311,7 @@ def _ready(port: str, settings: Settings, window: str) -> str:
         damping_n_s_per_m=float(s.damping_n_s_per_m),
         coding=p.coding,
         window=window,
+        **hand,
     )
 
 
@@ -292,20 +330,29 @@ def _start(args: argparse.Namespace, _log: logging.Logger, signals: app.StopSign
         return app.ExitCode.CONFIG
     try:
         settings = resolve_settings(args)
+        plan = resolve_hand_plan(args, settings)
     except (ValueError, SceneFileError) as exc:
         log.error("%s", exc)
         return app.ExitCode.CONFIG
     if args.menu:
         try:
             settings = run_menu(settings)
+            plan = resolve_hand_plan(args, settings)
         except MenuAborted as exc:
             log.error("menu aborted: %s", exc)
             return app.ExitCode.CONFIG
     log.info("%s", summary(settings))
-    return _run(args, settings, signals)
+    if plan is not None:
+        log.info("%s", plan.describe())
+    return _run(args, settings, signals, plan)
 
 
-def _run(args: argparse.Namespace, settings: Settings, signals: app.StopSignals) -> int:
+def _run(
+    args: argparse.Namespace,
+    settings: Settings,
+    signals: app.StopSignals,
+    plan: HandPlan | None = None,
+) -> int:
     from .view import DisplayUnavailable, ScreenshotSchedule, Window, frame_loop
 
     old_switch = sys.getswitchinterval()
@@ -313,7 +360,11 @@ def _run(args: argparse.Namespace, settings: Settings, signals: app.StopSignals)
     window = None
     link = None
     responder = None
-    model = ContactModel(settings.surface, settings.params)
+    if plan is None:
+        hand = HandModel.of(ContactModel(settings.surface, settings.params))
+    else:
+        hand = HandModel(plan.surfaces, settings.params, surfaces_for=plan.surfaces_for)
+    shown = 1 if plan is None else plan.fingers  # None: follow haptic_pc's offer
     trace = Trace()
     exchange_log = None
     stop = threading.Event()
@@ -353,8 +404,8 @@ def _run(args: argparse.Namespace, settings: Settings, signals: app.StopSignals)
                         new, params=dataclasses.replace(new.params, coding=locked)
                     )
                 if text:
+                    _apply_to_hand(hand, current[0], new)
                     current[0] = new
-                    model.surface, model.params = new.surface, new.params
                     notice[0], notice[1] = text, time.perf_counter() + 3.0
                     log.info("%s", text)
 
@@ -364,12 +415,13 @@ def _run(args: argparse.Namespace, settings: Settings, signals: app.StopSignals)
                 log.error("%s", exc)
                 return app.ExitCode.DEVICE
             # one warm-up frame: shaders, glyph atlas and layout caches get built now
-            warm = Frame(model.surface, model.params, None, LinkStatus(port=args.port))
+            warm = Frame(hand.models[0].surface, hand.params, None, LinkStatus(port=args.port))
             window.draw(build_frame(warm, Layout(*args.size)))
             window.flip()
         if args.log:
             try:
-                exchange_log = ExchangeLog(args.log, t0_s=time.perf_counter())
+                groups = None if shown == 1 else plan.log_groups if plan is not None else None
+                exchange_log = ExchangeLog(args.log, t0_s=time.perf_counter(), hand=groups)
             except ExchangeLogError as exc:
                 log.error("%s", exc)
                 return app.ExitCode.CONFIG
@@ -383,12 +435,12 @@ def _run(args: argparse.Namespace, settings: Settings, signals: app.StopSignals)
         endpoint = Endpoint(
             link,
             protocol.DisplayConnection(
-                coding=model.params.coding, follow_coding=args.coding is None
+                coding=hand.params.coding, follow_coding=args.coding is None, fingers=shown
             ),
         )
         responder = Responder(
             endpoint,
-            model,
+            hand,
             trace=trace,
             realtime_priority=args.realtime,
             exchange_log=exchange_log,
@@ -396,7 +448,7 @@ def _run(args: argparse.Namespace, settings: Settings, signals: app.StopSignals)
         log.info("responder scheduling: %s", responder.scheduling)
         mode = "none" if window is None else "headless" if args.headless else "display"
         run_info["window"] = mode
-        print(_ready(args.port, settings, mode), flush=True)
+        print(_ready(args.port, settings, mode, plan), flush=True)
         log.info("answering on %s; waiting for HELLO from haptic_pc", args.port)
 
         started = time.monotonic()
@@ -448,14 +500,15 @@ def _run(args: argparse.Namespace, settings: Settings, signals: app.StopSignals)
                     if exchange_log is not None:
                         exchange_log.flush()
                 if now - numbers[1] >= 1 / 15:
-                    numbers[0], numbers[1] = model.last, now
+                    numbers[0], numbers[1] = hand.models[0].last, now
                 if now - lines[1] >= 1 / 30:
                     lines[0], lines[1] = trace.window(now), now
                 text = notice[0] if now < notice[1] else ""
+                first = hand.models[0]
                 frame = Frame(
-                    model.surface,
-                    model.params,
-                    model.last,
+                    first.surface,
+                    first.params,
+                    first.last,
                     slow[0],
                     lines[0],
                     lines[1],
@@ -471,7 +524,7 @@ def _run(args: argparse.Namespace, settings: Settings, signals: app.StopSignals)
                 fps=args.fps,
                 should_stop=should_stop,
                 screenshot=schedule,
-                have_beta=lambda: model.last is not None,
+                have_beta=lambda: any(m.last is not None for m in hand.models),
                 on_saved=lambda p: log.info("screenshot saved to %s", p),
                 clock=time.perf_counter,
             )
@@ -515,6 +568,24 @@ def _run(args: argparse.Namespace, settings: Settings, signals: app.StopSignals)
         app.unfreeze_garbage()  # main() may run inside another program (tests)
 
 
+def _apply_to_hand(hand: HandModel, old: Settings, new: Settings) -> None:
+    """A window key's change for every finger: K, B and the options as set, and the
+    surface moved by the same step (each finger's own position, clamped to 0..180)."""
+    step = new.surface.position_deg - old.surface.position_deg
+    surfaces = [
+        Surface(
+            min(max(s.position_deg + step, SURFACE_MIN_DEG), SURFACE_MAX_DEG),
+            new.surface.stiffness_n_per_m,
+            new.surface.damping_n_s_per_m,
+        )
+        for s in hand.surfaces
+    ]
+    if hand.fingers == 1:
+        surfaces = [new.surface]
+    hand.set_surfaces(surfaces)
+    hand.params = new.params
+
+
 def _ms(s: float | None) -> str:
     return "-" if s is None else f"{s * 1e3:.3f} ms"
 
@@ -530,6 +601,10 @@ def _stats(responder: Responder, run_info: dict) -> dict:
         "seconds": secs,
         "fps": run_info["frames"] / secs if secs > 0 else None,
         "betas": responder.betas,
+        "fingers": responder.hand.fingers,
+        "report_frames": responder.frames,
+        "unanswered_refused": responder.unanswered_refused,
+        "frames_lost": stats.frames_lost,
         "invalid": stats.invalid,
         "invalid_by_byte": {str(k): v for k, v in stats.invalid_by_byte.items()},
         "hellos": stats.hellos_received,

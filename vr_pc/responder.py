@@ -7,6 +7,20 @@ before looking at anything else: it never waits for a frame, a lock held by
 the renderer, or a clock tick. The renderer only reads :meth:`Responder.status`
 (a snapshot) and the :class:`~vr_pc.scene.Trace`.
 
+Several fingers (a :class:`~vr_pc.hand_model.HandModel` of N >= 2, agreed in
+the handshake): each report frame is answered by one reply frame with the
+same sequence number, slot i from finger i's own contact model, written
+before anything else; a surface-class announcement frame follows when any
+finger has one due. haptic_pc's per-finger ``MODE_*`` announcement frames
+are noted per finger. The finger-count answer (accepted, or refused with the
+reason) is logged once per offer; a refusal also shows in the readout
+(:attr:`Responder.link_error`), and the refused session's reports are never
+answered (counted in :attr:`Responder.unanswered_refused`) until a new
+``HELLO`` starts another session: a one-finger haptic_pc facing a hand
+display gets no reply it could take for its own finger's. A hand whose fingers come from one object
+follows the count haptic_pc offers (:meth:`HandModel.resize`). One finger
+keeps the single-byte exchange described next, byte for byte.
+
 The link's state is the endpoint's :class:`protocol.DisplayConnection`:
 it answers every ``HELLO`` (``HELLO_ACK``) and haptic_pc's coding
 announcement (the model's coding follows it unless the user fixed it with
@@ -37,13 +51,16 @@ from dataclasses import dataclass
 
 from protocol import (
     Announcement,
+    AnnouncementFrame,
     CodingAnnounced,
     FingerAngle,
+    FingersOffered,
     LinkError,
     PeerBack,
     PeerHello,
     PeerSilent,
     PeerStopped,
+    ReportFrame,
 )
 from shared.app import request_realtime_priority
 from shared.endpoint import Endpoint
@@ -53,6 +70,7 @@ from shared.link import LinkLost
 from .contact_model import ContactModel
 from .display_state import LinkStatus, Trace
 from .exchange_log import ExchangeLog
+from .hand_model import HandModel
 
 __all__ = ["LatencySummary", "Responder"]
 
@@ -86,7 +104,8 @@ class Responder:
         endpoint: the link, decoding reports (``protocol.decode_report``) with
             ``auto_ack=True``.
         model: the contact model (its ``surface``/``params`` may be replaced
-            from another thread at any time).
+            from another thread at any time), or a :class:`HandModel` for
+            several fingers (finger i answers slot i of each report frame).
         trace: where to append (t, beta, F%) for the scrolling trace, or None.
         poll_s: longest wait on the port before checking for :meth:`stop`.
         latency_window: how many recent latencies the summary covers.
@@ -101,7 +120,7 @@ class Responder:
     def __init__(
         self,
         endpoint: Endpoint,
-        model: ContactModel,
+        model: ContactModel | HandModel,
         *,
         trace: Trace | None = None,
         poll_s: float = 0.05,
@@ -116,7 +135,7 @@ class Responder:
         #: What scheduling the thread got (set when it starts).
         self.scheduling = "not started"
         self._started = threading.Event()
-        self.model = model
+        self.hand = model if isinstance(model, HandModel) else HandModel.of(model)
         self.trace = trace
         self.poll_s = poll_s
         self._clock = clock
@@ -126,13 +145,24 @@ class Responder:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.betas = 0
+        #: Report frames answered (several fingers; each is also counted in ``betas``
+        #: once per finger).
+        self.frames = 0
         self.replies = 0
         self.latency_count = 0
         self.latency_max_s = 0.0
         self.peer_stopped = False
         #: vr_pc's watchdog: no valid byte for the connection's ``watchdog_s``.
         self.peer_silent = False
-        #: Why the link cannot go on (echo, refused coding), or None.
+        #: The last finger-count answer's one-line message (accepted or refused), or None.
+        self.fingers_message: str | None = None
+        self._refused_fingers: str | None = None
+        #: This session's finger count was refused: its reports are not answered
+        #: (until the next HELLO starts a new session).
+        self.refused = False
+        #: Reports (betas or frames) left unanswered because the count was refused.
+        self.unanswered_refused = 0
+        #: Why the link cannot go on (echo, refused coding or finger count), or None.
         self.link_error: str | None = None
         #: The coding haptic_pc's controller announced and vr_pc follows, or None.
         self.coding_locked_to: str | None = None
@@ -141,6 +171,11 @@ class Responder:
         #: Set when the thread has ended (stop, link lost, or an error).
         self.finished = threading.Event()
         self.error: BaseException | None = None
+
+    @property
+    def model(self) -> ContactModel:
+        """Finger 1's contact model (the only one with one finger)."""
+        return self.hand.models[0]
 
     # -- thread control ------------------------------------------------------------
 
@@ -195,6 +230,9 @@ class Responder:
         t_arrival = self._clock()
         answered = 0
         for ev in events:
+            if self.refused and isinstance(ev, (FingerAngle, ReportFrame)):
+                self.unanswered_refused += 1  # this session was refused: never answered
+                continue
             if isinstance(ev, FingerAngle):
                 state = self.model.update(ev.beta_deg, t_arrival)
                 self.endpoint.write(bytes((state.reply_byte,)))
@@ -209,19 +247,67 @@ class Responder:
                     self.exchange_log.add(t_arrival, state)
                 if self.trace is not None:
                     self.trace.add(t_arrival, state.beta_deg, state.force_percent)
+            elif isinstance(ev, ReportFrame):
+                self._answer_frame(ev, t_arrival)
+                answered += 1
             elif isinstance(ev, Announcement):
                 self.model.handle_status(ev.message.code)
+            elif isinstance(ev, AnnouncementFrame):
+                self.hand.handle_modes(ev.messages)
             else:
                 self._on_link_event(ev)
         return answered
 
+    def _answer_frame(self, ev: ReportFrame, t_arrival: float) -> None:
+        hand = self.hand
+        if hand.fingers != len(ev.betas):  # the agreed count changed under a following hand
+            hand.resize(len(ev.betas))
+        states = hand.update([b.beta_deg for b in ev.betas], t_arrival)
+        conn = self.endpoint.connection
+        self.endpoint.write(conn.send_frame([s.command for s in states], ev.seq))
+        done = self._clock()
+        slots = hand.announcement(states)
+        if slots is not None:  # after the reply: never delays it
+            self.endpoint.write(conn.send_announcement_frame(slots))
+            # the log shows what each slot carried, due for that finger or not
+            states = tuple(
+                dataclasses.replace(s, announcement=int(a.code))
+                for s, a in zip(states, slots, strict=True)
+            )
+        for s in states:
+            if s.notice:
+                log.warning("%s", s.notice)
+        self._record(t_arrival, done - t_arrival, len(states))
+        with self._lock:
+            self.frames += 1
+        if self.exchange_log is not None:
+            self.exchange_log.add_frame(t_arrival, ev.seq, states)
+        if self.trace is not None:
+            self.trace.add(t_arrival, states[0].beta_deg, states[0].force_percent)
+
+    def _on_fingers(self, ev: FingersOffered) -> None:
+        self.fingers_message = ev.message
+        if not ev.accepted:
+            self.refused = True
+            self.link_error = self._refused_fingers = ev.message
+            log.error("finger count refused: %s", ev.message)
+            return
+        if self.link_error is not None and self.link_error == self._refused_fingers:
+            self.link_error = None  # a haptic_pc with the right count came back
+        if self.hand.follows and self.hand.resize(ev.offered):
+            log.info("the hand now shows %d finger(s), from its object", ev.offered)
+        log.info("%s", ev.message)
+
     def _on_link_event(self, ev: object) -> None:
-        if isinstance(ev, PeerStopped):
+        if isinstance(ev, FingersOffered):
+            self._on_fingers(ev)
+        elif isinstance(ev, PeerStopped):
             self.peer_stopped = True
-            self.model.reset()  # the next beta must not be differenced across the pause
+            self.hand.reset()  # the next beta must not be differenced across the pause
             log.info("haptic_pc sent STOP")
         elif isinstance(ev, PeerHello):
             self.peer_stopped = False
+            self.refused = False  # a new session: its own offer decides
             log.info("HELLO from haptic_pc: acknowledged")
         elif isinstance(ev, CodingAnnounced):
             self._on_coding(ev)
@@ -230,7 +316,7 @@ class Responder:
             log.warning("peer silent: no valid byte from haptic_pc for %.2f s", ev.silent_s)
         elif isinstance(ev, PeerBack):
             self.peer_silent = False
-            self.model.reset()
+            self.hand.reset()
             log.info("peer back: valid bytes again after %.2f s of silence", ev.silent_s)
         elif isinstance(ev, LinkError):
             self.link_error = ev.reason
@@ -240,9 +326,7 @@ class Responder:
         p = self.model.params
         if not ev.accepted:
             self.coding_locked_to = None
-            self.link_error = (
-                f"refused haptic_pc's coding {ev.coding} (vr-pc --coding {p.coding})"
-            )
+            self.link_error = f"refused haptic_pc's coding {ev.coding} (vr-pc --coding {p.coding})"
             log.error(
                 "haptic_pc's controller needs the %s coding but vr-pc was started with "
                 "--coding %s: refused (restart vr-pc without --coding to follow it)",
@@ -255,14 +339,14 @@ class Responder:
         if ev.coding is None:
             log.info("haptic_pc's controller uses force codes only: either coding works")
         elif ev.coding != p.coding:
-            self.model.params = dataclasses.replace(p, coding=ev.coding)
+            self.hand.params = dataclasses.replace(p, coding=ev.coding)
             log.info("coding %s, as haptic_pc's controller needs", ev.coding.upper())
         else:
             log.info("coding %s agreed with haptic_pc", ev.coding.upper())
 
-    def _record(self, t_arrival: float, latency_s: float) -> None:
+    def _record(self, t_arrival: float, latency_s: float, betas: int = 1) -> None:
         with self._lock:
-            self.betas += 1
+            self.betas += betas
             self.replies += 1
             self.peer_stopped = False
             self._latencies.append(latency_s)
