@@ -52,9 +52,18 @@ from .contact_model import (
 )
 from .display_state import LinkStatus, Trace
 from .exchange_log import ExchangeLog, ExchangeLogError
+from .grasp import DEFAULT_CENTRE_MM, parse_object, surface_angles_deg
 from .hand_flags import HandPlan, resolve_hand
 from .hand_model import HandModel
-from .menu import MenuAborted, SceneFileError, Settings, load_scene_file, run_menu, summary
+from .menu import (
+    MenuAborted,
+    SceneFileError,
+    Settings,
+    ask_hand,
+    load_scene_file,
+    run_menu,
+    summary,
+)
 from .responder import Responder
 from .scene import Frame, Layout, build_frame
 
@@ -216,7 +225,16 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument(
         "--surfaces",
         metavar="A1,A2,...",
-        help="each finger's surface position, deg 0..180, finger 1 first (one per finger)",
+        help="each finger's surface position, deg 0..180, finger 1 first (one per finger); "
+        "A:K or A:K:B also gives that finger its own stiffness and damping",
+    )
+    g.add_argument(
+        "--object",
+        metavar="SHAPE:R_MM[@X,Y]",
+        help="one object for the hand: cylinder or sphere, radius R mm, centre X,Y mm in "
+        f"the finger plane (default {DEFAULT_CENTRE_MM[0]:g},{DEFAULT_CENTRE_MM[1]:g}); each "
+        "finger's surface is where it first touches it; without --fingers the hand follows "
+        "haptic_pc's count",
     )
 
     g = p.add_argument_group("display")
@@ -285,13 +303,27 @@ def resolve_settings(args: argparse.Namespace) -> Settings:
     return Settings(surface, params)
 
 
-def resolve_hand_plan(args: argparse.Namespace, settings: Settings) -> HandPlan | None:
-    """The hand the flags ask for, or None (one finger). Raises ValueError (one line)."""
+def resolve_hand_plan(
+    args: argparse.Namespace, settings: Settings, answer: str | None = None
+) -> HandPlan | None:
+    """The hand the flags ask for, or None (one finger). Raises ValueError (one line).
+
+    ``answer``: the menu's answer instead of ``--surfaces`` / ``--object`` (an
+    object when it starts with a letter, else per-finger surfaces).
+    """
+    surfaces, obj_text, surface_flag = args.surfaces, args.object, args.surface is not None
+    if answer is not None:
+        is_object = answer[:1].isalpha()
+        surfaces, obj_text = (None, answer) if is_object else (answer, None)
+        surface_flag = False
+    obj = None if obj_text is None else parse_object(obj_text)
     return resolve_hand(
         fingers=args.fingers,
-        surfaces=args.surfaces,
-        surface_flag_given=args.surface is not None,
+        surfaces=surfaces,
+        surface_flag_given=surface_flag,
         base=settings.surface,
+        object_surfaces=None if obj is None else (lambda n: surface_angles_deg(obj, n)),
+        object_text=obj_text or "",
     )
 
 
@@ -337,7 +369,12 @@ def _start(args: argparse.Namespace, _log: logging.Logger, signals: app.StopSign
     if args.menu:
         try:
             settings = run_menu(settings)
-            plan = resolve_hand_plan(args, settings)
+            plan = resolve_hand_plan(args, settings)  # the menu's K, B and surface
+            if plan is not None:  # a hand was asked for: its surfaces or object too
+                default = args.object or args.surfaces or ",".join(
+                    f"{x.position_deg:g}" for x in plan.surfaces
+                )
+                plan = ask_hand(default, lambda text: resolve_hand_plan(args, settings, text))
         except MenuAborted as exc:
             log.error("menu aborted: %s", exc)
             return app.ExitCode.CONFIG
@@ -355,6 +392,7 @@ def _run(
 ) -> int:
     from .view import DisplayUnavailable, ScreenshotSchedule, Window, frame_loop
 
+    current = [settings]
     old_switch = sys.getswitchinterval()
     sys.setswitchinterval(SWITCH_INTERVAL_S)
     window = None
@@ -363,12 +401,23 @@ def _run(
     if plan is None:
         hand = HandModel.of(ContactModel(settings.surface, settings.params))
     else:
-        hand = HandModel(plan.surfaces, settings.params, surfaces_for=plan.surfaces_for)
+        follow = None
+        if plan.surfaces_for is not None:
+            object_angles = plan.surfaces_for
+
+            def follow(n: int) -> list[Surface]:
+                # the object's angles, with the K and B the window's keys set by now
+                cur = current[0].surface
+                return [
+                    Surface(s.position_deg, cur.stiffness_n_per_m, cur.damping_n_s_per_m)
+                    for s in object_angles(n)
+                ]
+
+        hand = HandModel(plan.surfaces, settings.params, surfaces_for=follow)
     shown = 1 if plan is None else plan.fingers  # None: follow haptic_pc's offer
     trace = Trace()
     exchange_log = None
     stop = threading.Event()
-    current = [settings]
     notice: list = ["", 0.0]  # text, until (perf_counter)
     schedule = None
     run_info = {"frames": 0, "seconds": 0.0, "window": "none"}

@@ -52,6 +52,7 @@ from . import contact_model as cm
 from .contact_model import CODINGS, ContactParams, Surface
 
 __all__ = [
+    "ask_hand",
     "MenuAborted",
     "SceneFileError",
     "Settings",
@@ -243,6 +244,34 @@ def run_menu(
             say("  Please answer y or n.")
         if ok:
             return current
+
+
+def ask_hand(
+    default: str,
+    resolve: Callable[[str], object],
+    *,
+    ask: Ask = _stderr_ask,
+    say: Say = _stderr_say,
+):
+    """Ask for the hand's surfaces: per-finger angles ``A1,A2,...`` (deg, ``A:K[:B]`` for a
+    finger's own K and B) or one object ``cylinder:R_MM[@X,Y]`` / ``sphere:...``.
+
+    ``resolve(text)`` turns an answer into the hand (the CLI's flag rules, the grasp's
+    geometry) or raises ValueError, whose one line is said before asking again; Enter
+    keeps ``default``. Returns what ``resolve`` returned. Raises :class:`MenuAborted`.
+    """
+    say("")
+    say("Hand: each finger's surface (deg, finger 1 first: 40,55,60) or one object for")
+    say("the whole hand (cylinder:R_MM[@X,Y] or sphere:R_MM[@X,Y], mm in the finger plane).")
+    while True:
+        try:
+            raw = ask(f"Hand surfaces or object [{default}]: ").strip()
+        except EOFError:
+            raise MenuAborted("input ended while asking for the hand") from None
+        try:
+            return resolve(raw or default)
+        except ValueError as exc:
+            say(f"  {exc}")
 
 
 #: The codings by the letter the window's key hint uses ("C coding A/B").

@@ -145,3 +145,32 @@ def test_one_finger_stays_the_single_byte_exchange(socat_pair, spawn, vrkit):
     assert vr.wait(10) == ExitCode.OK
     stats = json.loads(vr.lines[-1][len("STATS ") :])
     assert stats["betas"] == 5 and stats["report_frames"] == 0 and stats["fingers"] == 1
+
+
+def test_one_object_follows_the_offered_count(socat_pair, spawn, vrkit, tmp_path):
+    """``--object`` without ``--fingers``: a 4-finger haptic_pc is accepted, each finger's
+    surface where that finger first touches the cylinder."""
+    from vr_pc.grasp import parse_object, surface_angles_deg
+
+    a, b = socat_pair
+    replies = tmp_path / "replies.jsonl"
+    vr = _vr(spawn, vrkit, a, "--object", "cylinder:30", "--damping", "0", "--log",
+             str(tmp_path / "vr.csv"))  # fmt: skip
+    assert " fingers=follow " in vr.lines[0]
+    angles = surface_angles_deg(parse_object("cylinder:30"), 4)
+    surfaces = [Surface(x, 7142, 0.0) for x in angles]
+    peer = spawn(
+        [sys.executable, *PEER, "--port", b, "--fingers", "4", "--frames", "200",
+         "--replies", str(replies), "--timeout", "20"],
+        name="peer",
+    )  # fmt: skip
+    assert peer.wait(60) == 0, peer.stderr()
+    rows = [json.loads(line) for line in replies.read_text().splitlines()]
+    assert len(rows) == 200
+    for r in rows:
+        assert r["codes"] == [_code(s, x) for s, x in zip(surfaces, r["betas"], strict=True)], r
+    vr.signal(signal.SIGTERM)
+    assert vr.wait(10) == ExitCode.OK
+    assert "the hand now shows 4 finger(s), from its object" in vr.stderr()
+    header = (tmp_path / "vr.csv").read_text().splitlines()[0].split(",")
+    assert header[-1] == "announcement_byte_5"  # a following hand logs five groups
