@@ -48,13 +48,15 @@ from .contact_model import (
     SURFACE_MIN_DEG,
     ContactModel,
     ContactParams,
+    ContactState,
     Surface,
 )
-from .display_state import LinkStatus, Trace
+from .display_state import LinkStatus, Trace, TraceBucket
 from .exchange_log import ExchangeLog, ExchangeLogError
-from .grasp import DEFAULT_CENTRE_MM, parse_object, surface_angles_deg
+from .grasp import DEFAULT_CENTRE_MM, HAND, finger_frame_circle, parse_object
 from .hand_flags import HandPlan, resolve_hand
 from .hand_model import HandModel
+from .hand_scene import HandFinger, HandFrame, HandLayout, build_hand_frame
 from .menu import (
     MenuAborted,
     SceneFileError,
@@ -322,8 +324,7 @@ def resolve_hand_plan(
         surfaces=surfaces,
         surface_flag_given=surface_flag,
         base=settings.surface,
-        object_surfaces=None if obj is None else (lambda n: surface_angles_deg(obj, n)),
-        object_text=obj_text or "",
+        grasp=obj,
     )
 
 
@@ -415,6 +416,9 @@ def _run(
 
         hand = HandModel(plan.surfaces, settings.params, surfaces_for=follow)
     shown = 1 if plan is None else plan.fingers  # None: follow haptic_pc's offer
+    #: N fingers side by side (a hand of one finger keeps today's view)
+    hand_view = plan is not None and shown != 1
+    finger_traces = [Trace() for _ in range(protocol.MAX_FINGERS)] if hand_view else []
     trace = Trace()
     exchange_log = None
     stop = threading.Event()
@@ -464,8 +468,14 @@ def _run(
                 log.error("%s", exc)
                 return app.ExitCode.DEVICE
             # one warm-up frame: shaders, glyph atlas and layout caches get built now
-            warm = Frame(hand.models[0].surface, hand.params, None, LinkStatus(port=args.port))
-            window.draw(build_frame(warm, Layout(*args.size)))
+            if hand_view:
+                window.draw(
+                    _hand_shapes(plan, hand, LinkStatus(port=args.port), None, (), 0.0, "",
+                                 args.size)
+                )  # fmt: skip
+            else:
+                warm = Frame(hand.models[0].surface, hand.params, None, LinkStatus(port=args.port))
+                window.draw(build_frame(warm, Layout(*args.size)))
             window.flip()
         if args.log:
             try:
@@ -493,6 +503,7 @@ def _run(
             trace=trace,
             realtime_priority=args.realtime,
             exchange_log=exchange_log,
+            finger_traces=finger_traces,
         ).start()
         log.info("responder scheduling: %s", responder.scheduling)
         mode = "none" if window is None else "headless" if args.headless else "display"
@@ -548,6 +559,17 @@ def _run(
                     slow[0], slow[1] = responder.status(responder.latency()), now
                     if exchange_log is not None:
                         exchange_log.flush()
+                if hand_view:
+                    models = hand.models
+                    if now - numbers[1] >= 1 / 15 or len(numbers[0] or ()) != len(models):
+                        numbers[0], numbers[1] = tuple(m.last for m in models), now
+                    if now - lines[1] >= 1 / 30 or len(lines[0]) != len(models):
+                        lines[0] = tuple(tuple(t.window(now)) for t in finger_traces[: len(models)])
+                        lines[1] = now
+                    text = notice[0] if now < notice[1] else ""
+                    return _hand_shapes(
+                        plan, hand, slow[0], numbers[0], lines[0], lines[1], text, args.size
+                    )
                 if now - numbers[1] >= 1 / 15:
                     numbers[0], numbers[1] = hand.models[0].last, now
                 if now - lines[1] >= 1 / 30:
@@ -615,6 +637,37 @@ def _run(
             window.close()
         sys.setswitchinterval(old_switch)
         app.unfreeze_garbage()  # main() may run inside another program (tests)
+
+
+def _hand_shapes(
+    plan: HandPlan,
+    hand: HandModel,
+    link: LinkStatus,
+    readouts: Sequence[ContactState | None] | None,
+    traces: Sequence[Sequence[TraceBucket]],
+    now_s: float,
+    notice: str,
+    size: tuple[int, int],
+):
+    """The hand view's layers for the hand as it is now (see :mod:`vr_pc.hand_scene`)."""
+    models = hand.models
+    fingers = []
+    for i, m in enumerate(models):
+        layout = HAND[i]
+        circle = None if plan.grasp is None else finger_frame_circle(plan.grasp, layout)
+        fingers.append(
+            HandFinger(
+                m.surface,
+                m.last,
+                readouts[i] if readouts is not None and i < len(readouts) else None,
+                m.haptic_mode,
+                circle,
+                layout,
+                traces[i] if i < len(traces) else (),
+            )
+        )
+    frame = HandFrame(fingers, hand.params, link, plan.source, notice, now_s)
+    return build_hand_frame(frame, HandLayout(*size, fingers=len(models)))
 
 
 def _apply_to_hand(hand: HandModel, old: Settings, new: Settings) -> None:

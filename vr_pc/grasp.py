@@ -115,7 +115,7 @@ assert len(HAND) == MAX_FINGERS
 
 #: Where the object sits when ``--object`` names no centre: in front of the palm,
 #: between the fingers and the thumb, mm.
-DEFAULT_CENTRE_MM = (50.0, -55.0)
+DEFAULT_CENTRE_MM = (30.0, -50.0)
 #: Radius limits, mm: from a pencil-thin rod to a ball the hand cannot close on.
 RADIUS_MIN_MM, RADIUS_MAX_MM = 1.0, 300.0
 #: Centre coordinate limits, mm.

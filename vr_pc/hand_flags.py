@@ -26,7 +26,7 @@ a finger its own) and the contact options.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from protocol import MAX_FINGERS
@@ -38,6 +38,7 @@ from .contact_model import (
     SURFACE_MIN_DEG,
     Surface,
 )
+from .grasp import GraspObject, surface_angles_deg
 from .hand_model import SurfacesFor
 
 __all__ = ["HandPlan", "parse_surfaces", "resolve_hand"]
@@ -53,12 +54,14 @@ class HandPlan:
         surfaces: the fingers' surfaces before any offer, finger 1 first.
         surfaces_for: for a following hand, the surfaces of N fingers.
         source: what set the surfaces, for the log (``"--surface"``, ...).
+        grasp: the object, when one sets the surfaces (the hand view draws it).
     """
 
     fingers: int | None
     surfaces: tuple[Surface, ...]
     surfaces_for: SurfacesFor | None
     source: str
+    grasp: GraspObject | None = None
 
     @property
     def log_groups(self) -> int:
@@ -120,8 +123,7 @@ def resolve_hand(
     surfaces: str | None,
     surface_flag_given: bool,
     base: Surface,
-    object_surfaces: Callable[[int], Sequence[float]] | None = None,
-    object_text: str = "",
+    grasp: GraspObject | None = None,
 ) -> HandPlan | None:
     """The plan for these flags, or None for today's one-finger display.
 
@@ -131,30 +133,30 @@ def resolve_hand(
         surface_flag_given: ``--surface`` was given.
         base: the one-finger surface (defaults < scene < flags): its K and B
             go to every finger, its position to every finger of ``--fingers N``.
-        object_surfaces: the grasp object's rule, N -> N surface angles (deg),
-            or None without ``--object``.
-        object_text: the ``--object`` text, for messages.
+        grasp: ``--object``'s object (its angles: :func:`vr_pc.grasp.surface_angles_deg`),
+            or None.
 
-    Raises ValueError with a one-line message naming the flags.
+    Raises ValueError with a one-line message naming the flags (a
+    :class:`~vr_pc.grasp.GraspError` for an object a finger cannot grasp).
     """
     if fingers is not None and not (isinstance(fingers, int) and 1 <= fingers <= MAX_FINGERS):
         raise ValueError(f"--fingers must be a whole number 1..{MAX_FINGERS}, got {fingers!r}")
-    if surfaces is not None and object_surfaces is not None:
+    if surfaces is not None and grasp is not None:
         raise ValueError("--surfaces and --object exclude each other: give one")
-    if surface_flag_given and (surfaces is not None or object_surfaces is not None):
+    if surface_flag_given and (surfaces is not None or grasp is not None):
         which = "--surfaces" if surfaces is not None else "--object"
         raise ValueError(f"--surface is the one-finger surface: drop it when {which} is given")
 
     def at(angles: Sequence[float]) -> tuple[Surface, ...]:
         return tuple(Surface(a, base.stiffness_n_per_m, base.damping_n_s_per_m) for a in angles)
 
-    if object_surfaces is not None:
+    if grasp is not None:
         n = fingers
-        first = at(object_surfaces(n if n is not None else MAX_FINGERS))
-        src = f"--object {object_text}"
+        first = at(surface_angles_deg(grasp, n if n is not None else MAX_FINGERS))
+        src = f"--object {grasp.describe()}"
         if n is not None:
-            return HandPlan(n, first, None, src)
-        return HandPlan(None, first, lambda k: at(object_surfaces(k)), src)
+            return HandPlan(n, first, None, src, grasp)
+        return HandPlan(None, first, lambda k: at(surface_angles_deg(grasp, k)), src, grasp)
     if surfaces is not None:
         items = parse_surfaces(surfaces)
         if fingers is not None and fingers != len(items):

@@ -46,7 +46,7 @@ import dataclasses
 import logging
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from protocol import (
@@ -115,6 +115,8 @@ class Responder:
             otherwise, see :attr:`scheduling`). None: normal scheduling.
         exchange_log: a :class:`~vr_pc.exchange_log.ExchangeLog` each answered
             exchange is queued to (after its reply), or None.
+        finger_traces: one :class:`~vr_pc.display_state.Trace` per finger (finger i's
+            beta and F% of each frame, after the reply), for the hand view; None: none.
     """
 
     def __init__(
@@ -128,9 +130,11 @@ class Responder:
         clock: Callable[[], float] = time.perf_counter,
         realtime_priority: int | None = None,
         exchange_log: ExchangeLog | None = None,
+        finger_traces: Sequence[Trace] | None = None,
     ) -> None:
         self.endpoint = endpoint
         self.exchange_log = exchange_log
+        self.finger_traces = tuple(finger_traces or ())
         self.realtime_priority = realtime_priority
         #: What scheduling the thread got (set when it starts).
         self.scheduling = "not started"
@@ -247,6 +251,8 @@ class Responder:
                     self.exchange_log.add(t_arrival, state)
                 if self.trace is not None:
                     self.trace.add(t_arrival, state.beta_deg, state.force_percent)
+                if self.finger_traces:  # a hand that agreed on one finger
+                    self.finger_traces[0].add(t_arrival, state.beta_deg, state.force_percent)
             elif isinstance(ev, ReportFrame):
                 self._answer_frame(ev, t_arrival)
                 answered += 1
@@ -284,6 +290,8 @@ class Responder:
             self.exchange_log.add_frame(t_arrival, ev.seq, states)
         if self.trace is not None:
             self.trace.add(t_arrival, states[0].beta_deg, states[0].force_percent)
+        for tr, s in zip(self.finger_traces, states, strict=False):
+            tr.add(t_arrival, s.beta_deg, s.force_percent)
 
     def _on_fingers(self, ev: FingersOffered) -> None:
         self.fingers_message = ev.message

@@ -112,9 +112,9 @@ def test_a_sphere_reaches_the_outer_fingers_later_than_a_cylinder_of_its_radius(
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        ("cylinder:5", "finger 4 (little) cannot reach the object cylinder:5@50,-55"),
+        ("cylinder:5", "finger 5 (thumb) cannot reach the object cylinder:5@30,-50"),
         ("cylinder:60", "overlaps finger 1 (index) when it is straight (beta 0)"),
-        ("sphere:10", "finger 1 (index) is beside the object sphere:10@50,-55"),
+        ("sphere:10", "finger 1 (index) is beside the object sphere:10@30,-50"),
         ("cylinder:20@400,0", "finger 1 (index) cannot reach"),
     ],
 )
@@ -145,7 +145,7 @@ def test_bad_object_text_is_one_line_naming_the_flag(text, message):
 
 def test_parse_object_reads_shape_radius_and_centre():
     assert parse_object("Sphere: 35 @ 40,-60") == GraspObject("sphere", 0.035, (0.04, -0.06))
-    assert parse_object("cylinder:30").centre_m == (0.05, -0.055)
+    assert parse_object("cylinder:30").centre_m == (0.03, -0.05)
 
 
 @pytest.mark.parametrize(
@@ -216,7 +216,7 @@ def test_the_menu_takes_per_finger_surfaces_or_one_object_and_asks_again_on_erro
     assert "overlaps finger 1 (index) when it is straight" in errors[1]
     assert "--fingers 3 but --surfaces gives 2" in errors[2]
     plan, _ = _menu_hand([], "sphere:35")
-    assert plan.fingers is None and plan.source == "--object sphere:35"
+    assert plan.fingers is None and plan.source == "--object sphere:35@30,-50"
     plan, _ = _menu_hand(["--fingers", "3"], "")  # Enter keeps the default
     assert [s.position_deg for s in plan.surfaces] == [60, 60, 60]
 
