@@ -20,7 +20,7 @@ the same surface and prints them side by side.
 ``--fingers N`` (2..5) runs a hand over the same one cable: haptic-pc drives N
 finger channels in frames, each finger tapping its own surface of the grasped
 object (``--surfaces``, default ``--surface`` for all), finger i started
-``i * --finger-stagger`` s after finger 0; the readout names the finger of each
+``(i - 1) * --finger-stagger`` s after finger 1; the readout names the finger of each
 press, and the summary gains ``fingers`` (per finger: ``contact_error_deg``,
 ``max_penetration_deg``, ``oscillation_deg``, ...) while its existing keys
 describe the whole hand (the worst finger for each error). The display end is
@@ -113,10 +113,17 @@ def build_parser() -> argparse.ArgumentParser:
         "--surface for every finger)",
     )
     p.add_argument(
+        "--object",
+        metavar="SHAPE:R_MM[@X,Y]",
+        help="--fingers N: the grasped object (vr-pc's --object: cylinder or sphere, radius "
+        "mm, centre mm); each finger's surface is where it first touches it, as vr-pc "
+        "reports in its READY line (instead of --surfaces)",
+    )
+    p.add_argument(
         "--finger-stagger",
         type=float,
         default=0.1,
-        help="--fingers N: finger i starts its taps i * S seconds after finger 0",
+        help="--fingers N: finger i starts its taps (i - 1) * S seconds after finger 1",
     )
     p.add_argument(
         "--device",
@@ -241,6 +248,8 @@ class Run:
             vr = self.hand_display(vr, a)
         self.vr = self._spawn(vr, "vr_pc")
         self.vr_ready = self._wait_line(self.vr, "READY", "vr-pc")
+        if self.fingers > 1 and args.object:
+            self.surfaces = ready_surfaces(self.vr_ready, self.fingers)
         haptic = [
             str(BIN / "haptic-pc"),
             "--port",
@@ -273,7 +282,13 @@ class Run:
         """The display end for a hand: vr-pc when it speaks frames, else framed_peer's."""
         if vr_pc_speaks_frames():
             self.display_kind = "vr-pc"
-            return [*vr, "--fingers", str(self.fingers)]
+            at = vr.index("--surface")  # one surface per finger instead
+            hand = [*vr[:at], *vr[at + 2 :], "--fingers", str(self.fingers)]
+            if self.args.object:
+                return [*hand, "--object", self.args.object]
+            return [*hand, "--surfaces", ",".join(f"{s:g}" for s in self.surfaces)]
+        if self.args.object:
+            raise DemoError("--object needs a vr-pc that speaks frames (vr-pc --fingers)")
         self.display_kind = "shared.framed_peer (no contact model)"
         return [str(BIN / "python"), "-m", "shared.framed_peer", "--port", port,
                 "--role", "display", "--timeout", "3600"]  # fmt: skip
@@ -359,7 +374,7 @@ class Run:
                     latest = view if i == 0 else latest
                     press = tracker.feed(view)
                     if press is not None and not quiet:
-                        who = f"finger {i} " if hand else ""
+                        who = f"finger {i + 1} " if hand else ""
                         self.say(who + format_press(press, self.surfaces[i]), tty)
 
         while self.haptic.poll() is None:
@@ -373,7 +388,7 @@ class Run:
         for i, tracker in enumerate(trackers):
             press = tracker.flush()
             if press is not None and not quiet:
-                who = f"finger {i} " if hand else ""
+                who = f"finger {i + 1} " if hand else ""
                 text = format_press(press, self.surfaces[i]) + " (cut short by the end)"
                 self.say(who + text, tty)
         if tty:
@@ -443,8 +458,8 @@ class Run:
         notes = []
         self.plot_paths = []
         for i, trace in enumerate(traces):
-            path = self.out / f"plot_{self.controller}_finger{i}.png"
-            note = self._plot(trace, path, self.surfaces[i], f" finger {i}")
+            path = self.out / f"plot_{self.controller}_finger{i + 1}.png"
+            note = self._plot(trace, path, self.surfaces[i], f" finger {i + 1}")
             if note:
                 notes.append(note)
             else:
@@ -634,6 +649,17 @@ def format_fingers(summaries: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def ready_surfaces(ready: str, fingers: int) -> list[float]:
+    """Each finger's surface (deg) from vr-pc's READY line (``surfaces_deg=A,B,...``)."""
+    for item in ready.split():
+        key, _, value = item.partition("=")
+        if key == "surfaces_deg":
+            surfaces = [float(x) for x in value.split(",")]
+            if len(surfaces) == fingers:
+                return surfaces
+    raise DemoError(f"vr-pc's READY line names no {fingers} surfaces: {ready!r}")
+
+
 def vr_pc_speaks_frames() -> bool:
     """vr-pc on this installation offers --fingers (it answers report frames)."""
     try:
@@ -710,8 +736,12 @@ def main(argv: list[str] | None = None) -> int:
         print("demo: --fingers > 1 needs --device simulated (the board drives one finger)",
               file=sys.stderr)  # fmt: skip
         return 2
-    if args.surfaces and args.fingers == 1:
-        print("demo: --surfaces is for --fingers 2..5 (one finger: --surface)", file=sys.stderr)
+    if (args.surfaces or args.object) and args.fingers == 1:
+        print("demo: --surfaces and --object are for --fingers 2..5 (one finger: --surface)",
+              file=sys.stderr)  # fmt: skip
+        return 2
+    if args.surfaces and args.object:
+        print("demo: --surfaces and --object exclude each other", file=sys.stderr)
         return 2
     try:
         args.finger_surfaces = finger_surfaces(args.surface, args.fingers, args.surfaces)
@@ -726,9 +756,12 @@ def main(argv: list[str] | None = None) -> int:
         f"S {args.exchange_hz:g} Hz, operator '{args.operator}', device {args.device}"
         + (f" ({args.board_baud} baud)" if args.device == "firmata" else "")
         + (
-            f", {args.fingers} fingers on surfaces "
-            + ",".join(f"{s:g}" for s in args.finger_surfaces)
-            + " deg"
+            f", {args.fingers} fingers "
+            + (
+                f"grasping {args.object}"
+                if args.object
+                else "on surfaces " + ",".join(f"{s:g}" for s in args.finger_surfaces) + " deg"
+            )
             if args.fingers > 1
             else ""
         )

@@ -3,7 +3,7 @@
 * :func:`finger_surfaces`: each finger's surface on the grasped object (deg);
 * :func:`hand_operator_args`: haptic-pc's arguments for N fingers, each tapping
   its own surface (rest 30 deg before it, press 15 deg past it), finger i
-  started ``i * stagger`` s after finger 0;
+  started ``(i - 1) * stagger`` s after finger 1 (fingers numbered 1..N);
 * :func:`finger_view`: one finger's cells of a hand log row under the
   one-finger names (for the live readout);
 * :func:`hand_summary`: the per-finger figures (``contact_error_deg``,
@@ -53,13 +53,14 @@ def hand_operator_args(
         "--operator-param", f"rate_hz={rate_hz:g}", "--operator-param", f"taps={taps}",
     ]  # fmt: skip
     for i, s in enumerate(surfaces):
-        out += ["--finger-param", f"{i}:rest_deg={max(0.0, s - 30.0):g}"]
-        out += ["--finger-param", f"{i}:press_deg={min(180.0, s + 15.0):g}"]
+        out += ["--finger-param", f"{i + 1}:rest_deg={max(0.0, s - 30.0):g}"]
+        out += ["--finger-param", f"{i + 1}:press_deg={min(180.0, s + 15.0):g}"]
     return out
 
 
 def finger_view(row: dict[str, str], finger: int) -> dict[str, str]:
-    """Finger ``finger``'s cells of a hand log row, under the one-finger column names."""
+    """The cells of the finger at index ``finger`` (0-based: 0 is ``finger1_*``) of a
+    hand log row, under the one-finger column names."""
     prefix = finger_prefix(finger)
     view = {c: row.get(c, "") for c in HAND_COLUMNS}
     view.update({k[len(prefix) :]: v for k, v in row.items() if k.startswith(prefix)})
@@ -87,7 +88,7 @@ def hand_summary(
             trace.beta_deg, trace.report_byte, surface, settle_cycles=settle_cycles
         )
         figures = summarize_presses(presses, trace.beta_deg, surface)
-        fingers.append({"finger": i, "surface_deg": surface, **figures})
+        fingers.append({"finger": i + 1, "surface_deg": surface, **figures})
     whole: dict[str, float | int] = {
         "presses": sum(int(f["presses"]) for f in fingers),
         "contact_error_deg": worst([f["contact_error_deg"] for f in fingers], signed=True),

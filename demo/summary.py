@@ -61,7 +61,7 @@ def read_cycle_log(path: str | Path, finger: int | None = None) -> CycleTrace:
     """Read haptic_pc's CSV cycle log (``--log``). A torn last row is skipped.
 
     ``finger``: in a hand's log (``haptic-pc --fingers N``), finger ``finger``'s
-    columns (0-based; :func:`haptic_pc.hand_log.finger_rows`).
+    columns (its index, 0-based: 0 is ``finger1_*``; :func:`haptic_pc.hand_log.finger_rows`).
     """
     t, beta, report, mode, motor, wd, drum, force = [], [], [], [], [], [], [], []
     with open(path, newline="") as f:

@@ -73,11 +73,12 @@ def _key_value(text: str) -> tuple[str, str]:
 
 
 def _finger_item(text: str) -> tuple[int, str]:
-    """``I:REST`` of --finger-param / --sensor-fault (I a finger number 0..4)."""
+    """``I:REST`` of --finger-param / --sensor-fault: (finger index 0..4, REST) for the
+    finger numbered I = 1..5 (finger 1 first, as vr-pc numbers them)."""
     head, sep, rest = text.partition(":")
-    if not sep or not head.strip().isdigit() or not 0 <= int(head) < 5:
-        raise argparse.ArgumentTypeError(f"expected FINGER:..., FINGER 0..4, got {text!r}")
-    return int(head), rest.strip()
+    if not sep or not head.strip().isdigit() or not 1 <= int(head) <= 5:
+        raise argparse.ArgumentTypeError(f"expected FINGER:..., FINGER 1..5, got {text!r}")
+    return int(head) - 1, rest.strip()
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -189,9 +190,9 @@ def build_parser() -> argparse.ArgumentParser:
     hand = p.add_argument_group(
         "hand (several fingers; the simulated device only)",
         "N finger channels over one framed link: each finger its own calibration, drum "
-        "map, controller, safety and log columns (finger0_beta_deg, ...); one foot switch "
-        "and one kill for the hand. A finger whose sensor fails goes safe alone; the hand "
-        "goes safe on link loss or STOP. vr-pc must accept the N (else exit 6).",
+        "map, controller, safety and log columns (finger1_beta_deg, ...; finger 1 first); "
+        "one foot switch and one kill for the hand. A finger whose sensor fails goes safe "
+        "alone; the hand goes safe on link loss or STOP. vr-pc must accept the N (else exit 6).",
     )
     FLAG_RANGES.add(
         hand,
@@ -204,7 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
         hand,
         "--finger-stagger",
         "S",
-        "finger i's operator starts i * S seconds after finger 0's (fingers arriving one "
+        "finger i's operator starts (i - 1) * S seconds after finger 1's (fingers arriving one "
         "after another)",
         default=0.1,
     )
@@ -214,8 +215,8 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         default=[],
         metavar="I:KEY=VALUE",
-        help="an operator parameter for finger I only (0-based; repeatable), over "
-        "--operator-param, e.g. 2:press_deg=70",
+        help="an operator parameter for finger I (1..N) only (repeatable), over "
+        "--operator-param, e.g. 3:press_deg=70",
     )
     hand.add_argument(
         "--sensor-fault",
@@ -223,7 +224,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         default=[],
         metavar="I:T",
-        help="simulated fault: finger I's bend pot reads 6 V (out of range) from T s on "
+        help="simulated fault: finger I's (1..N) bend pot reads 6 V (out of range) from T s on "
         "(repeatable; a test of channel isolation)",
     )
 
@@ -412,7 +413,7 @@ def _hand_problem(args: argparse.Namespace) -> str:
     for flag, items in checks:
         bad = sorted({i for i, _ in items if i >= n})
         if bad:
-            return f"{flag}: finger {bad[0]} does not exist with --fingers {n} (fingers 0..{n - 1})"
+            return f"{flag}: finger {bad[0] + 1} does not exist with --fingers {n} (fingers 1..{n})"
     if args.sensor_fault and args.device != "simulated":
         return "--sensor-fault needs the simulated device"
     if n == 1:
@@ -448,7 +449,7 @@ def _open_hand(args: argparse.Namespace, options: dict[str, object]):
         scripts.append(make_operator(args.operator, **params))
     hooks: list[list] = [[] for _ in range(args.fingers)]
     for i, t_text in args.sensor_fault:
-        hooks[i].append(_pot_fault(FLAG_RANGES_FAULT.check(f"--sensor-fault {i}:T", t_text)))
+        hooks[i].append(_pot_fault(FLAG_RANGES_FAULT.check(f"--sensor-fault {i + 1}:T", t_text)))
     world = {k: v for k, v in options.items() if k == "slew_limit_m_per_s"}
     return staggered_hand(scripts, stagger_s=args.finger_stagger, sensor_hooks=hooks, **world)
 
@@ -746,8 +747,8 @@ def _run(args: argparse.Namespace, log: logging.Logger, signals: app.StopSignals
                         meta.update(
                             fingers=fingers,
                             finger_stagger_s=args.finger_stagger,
-                            finger_params=[f"{i}:{kv}" for i, kv in args.finger_param],
-                            log_layout="hand: t_s, foot_switch, kill, then finger{i}_* columns",
+                            finger_params=[f"{i + 1}:{kv}" for i, kv in args.finger_param],
+                            log_layout="hand: t_s, foot_switch, kill, then finger{i}_*, i = 1..N",
                         )
                     write_run_metadata(args.log, meta)
                 except OSError as exc:
@@ -808,7 +809,7 @@ def _run(args: argparse.Namespace, log: logging.Logger, signals: app.StopSignals
                 )
                 stats["finger_channels"] = [
                     {
-                        "finger": i,
+                        "finger": i + 1,
                         "rejected_commands": c.rejected_commands,
                         "last_mode": (
                             outcome.last.fingers[i].mode.value if outcome.last else None

@@ -160,7 +160,8 @@ class HandCycleResult:
     @property
     def events(self) -> tuple[str, ...]:
         """Every finger's operator messages, each prefixed with the fingers it concerns
-        (0-based): ``finger 1: ...``, ``fingers 0, 2: ...``, or ``all fingers: ...``
+        (numbered 1..N, finger 1 first): ``finger 2: ...``, ``fingers 1, 3: ...``, or
+        ``all fingers: ...``
         when every finger said the same (a link watchdog trips on all at once)."""
         who: dict[str, list[int]] = {}
         for i, r in enumerate(self.fingers):
@@ -172,9 +173,9 @@ class HandCycleResult:
             if n > 1 and len(fingers) == n:
                 out.append(f"all fingers: {e}")
             elif len(fingers) == 1:
-                out.append(f"finger {fingers[0]}: {e}")
+                out.append(f"finger {fingers[0] + 1}: {e}")
             else:
-                out.append(f"fingers {', '.join(map(str, fingers))}: {e}")
+                out.append(f"fingers {', '.join(str(i + 1) for i in fingers)}: {e}")
         return tuple(out)
 
     @property
@@ -218,8 +219,8 @@ class HandCore:
         for i, c in enumerate(cores):
             if (c.config.rate_hz, c.config.exchange_every) != (first.rate_hz, first.exchange_every):
                 raise ValueError(
-                    f"finger {i}'s core runs at {c.config.rate_hz:g} Hz exchanging every "
-                    f"{c.config.exchange_every} cycles; finger 0's at {first.rate_hz:g} Hz "
+                    f"finger {i + 1}'s core runs at {c.config.rate_hz:g} Hz exchanging every "
+                    f"{c.config.exchange_every} cycles; finger 1's at {first.rate_hz:g} Hz "
                     f"every {first.exchange_every}: one loop needs one rate and one exchange"
                 )
         self.cores = cores
@@ -235,7 +236,7 @@ class HandCore:
 
     @property
     def config(self) -> CoreConfig:
-        """The rate, exchange interval and safety every finger shares (finger 0's)."""
+        """The rate, exchange interval and safety every finger shares (finger 1's)."""
         return self.cores[0].config
 
     @property

@@ -4,10 +4,10 @@ Rules of this module: like :mod:`haptic_pc.cycle_log` (which it reuses cell
 for cell), it formats and writes; it decides nothing; line-buffered.
 
 Layout: ``t_s``, ``foot_switch``, ``kill`` (the hand's: one pedal, one kill),
-then for each finger i (0-based) every other column of the one-finger log,
-prefixed ``finger{i}_`` (``finger0_beta_deg``, ``finger0_mode``, ...,
-``finger2_report_byte``), and ``finger{i}_channel_fault`` (1 while the backend
-flags that finger's channel). ``finger{i}_report_byte`` is finger i's slot of
+then for each finger i = 1..N (finger 1 first, as vr-pc numbers them) every
+other column of the one-finger log, prefixed ``finger{i}_`` (``finger1_beta_deg``,
+``finger1_mode``, ..., ``finger3_report_byte``), and ``finger{i}_channel_fault``
+(1 while that finger's channel is distrusted). ``finger{i}_report_byte`` is finger i's slot of
 the report frame sent that cycle (empty: none).
 
 Reading one finger back: :func:`finger_rows` gives finger i's rows under the
@@ -37,9 +37,10 @@ _KEEP = tuple(i for i, c in enumerate(COLUMNS) if c not in HAND_COLUMNS)
 _REPORT = COLUMNS.index("report_byte")
 
 
-def finger_prefix(finger: int) -> str:
-    """The column prefix of finger ``finger`` (0-based): ``finger0_``."""
-    return f"finger{finger}_"
+def finger_prefix(index: int) -> str:
+    """The column prefix of the finger at ``index`` (0-based; numbered from 1 in the
+    columns): ``finger_prefix(0) == "finger1_"``."""
+    return f"finger{index + 1}_"
 
 
 def hand_columns(fingers: int) -> tuple[str, ...]:
@@ -85,7 +86,8 @@ class HandCycleLog:
 
 
 def finger_rows(path: str | Path, finger: int) -> list[dict[str, str]]:
-    """Finger ``finger``'s rows of a hand log under the one-finger column names.
+    """The rows of the finger at index ``finger`` (0-based: 0 is ``finger1_*``) of a hand
+    log, under the one-finger column names.
 
     Raises ValueError when the log has no such finger.
     """
@@ -95,7 +97,7 @@ def finger_rows(path: str | Path, finger: int) -> list[dict[str, str]]:
         names = reader.fieldnames or []
         if prefix + "beta_deg" not in names:
             have = sum(1 for n in names if n.endswith("_beta_deg"))
-            raise ValueError(f"{path}: no finger {finger} in this log ({have} finger(s))")
+            raise ValueError(f"{path}: no finger {finger + 1} in this log ({have} finger(s))")
         rows = []
         for row in reader:
             if None in row.values() or None in row:

@@ -33,8 +33,8 @@ class HandSummary:
             s.add(r.mode, r.beta_deg, r.force_percent)
 
     def line(self) -> str:
-        """``finger 0: ...; finger 1: ...`` (each as the one-finger line), then reset."""
-        return "; ".join(f"finger {i}: {s.line()}" for i, s in enumerate(self.fingers))
+        """``finger 1: ...; finger 2: ...`` (each as the one-finger line), then reset."""
+        return "; ".join(f"finger {i + 1}: {s.line()}" for i, s in enumerate(self.fingers))
 
 
 class HandLoop(RealTimeLoop):

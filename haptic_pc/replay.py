@@ -45,7 +45,8 @@ class ReplayDevice(Device):
         path: the CSV log.
         keep_commands: remember every command written (for comparisons).
         finger: in a hand's log (:mod:`haptic_pc.hand_log`), the finger to replay
-            (0-based; its ``finger{i}_*`` columns with the hand's pedal and kill);
+            (its index, 0-based: 0 replays the ``finger1_*`` columns, with the hand's pedal
+            and kill);
             None: a one-finger log.
     """
 

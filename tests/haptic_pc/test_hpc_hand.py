@@ -221,8 +221,8 @@ def test_hand_holds_each_finger_at_its_own_surface(calibration) -> None:
 
 
 def test_one_finger_sensor_fault_leaves_the_others_running_exactly(calibration) -> None:
-    """Finger 1's pot reads 6 V (a broken wire) from 0.6 s: finger 1 goes safe, motor off,
-    in that cycle; fingers 0 and 2 run on bit for bit as in a run without the fault."""
+    """Finger 2's pot reads 6 V (a broken wire) from 0.6 s: finger 2 goes safe, motor off,
+    in that cycle; fingers 1 and 3 run on bit for bit as in a run without the fault."""
     fault_s = 0.6
     healthy_dev = staggered_hand(tap_scripts(), stagger_s=0.05)
     healthy = Rig(hand_core(calibration, healthy_dev), healthy_dev)
@@ -238,8 +238,8 @@ def test_one_finger_sensor_fault_leaves_the_others_running_exactly(calibration) 
     assert all(not r.command.motor_on and r.duty == 0.0 for r in after)
     assert all(r.mode is ControlMode.SAFE for r in after)
     events = [e for r in faulty.results for e in r.events]
-    assert any(e.startswith("finger 1: channel fault: bend pot out of range") for e in events)
-    assert not any(e.startswith(("finger 0: channel", "finger 2: channel")) for e in events)
+    assert any(e.startswith("finger 2: channel fault: bend pot out of range") for e in events)
+    assert not any(e.startswith(("finger 1: channel", "finger 3: channel")) for e in events)
     faults = [r.channel_faults for r in faulty.results if r.t_s >= fault_s]
     assert all(f[1] and not f[0] and not f[2] for f in faults)
 
@@ -250,7 +250,7 @@ def test_one_finger_sensor_fault_leaves_the_others_running_exactly(calibration) 
         assert len(running) == len(faulty.finger(i, fault_s)) > 900
         changes = {r.last_command_byte for r in faulty.finger(i, fault_s)}
         assert len(changes) > 5  # replies kept arriving and changing
-    # finger 1's slot still travels (its last beta): the frame stays whole
+    # finger 2's slot still travels (its last beta): the frame stays whole
     assert all(len(r.report_frame) == 3 for r in faulty.results if r.report_frame)
 
 
@@ -359,7 +359,7 @@ def test_hand_log_columns_and_readers(calibration, tmp_path) -> None:
     log.close()
     header = path.read_text().splitlines()[0].split(",")
     assert tuple(header) == hand_columns(3)
-    assert header[:4] == ["t_s", "foot_switch", "kill", "finger0_finger_pot_v"]
+    assert header[:4] == ["t_s", "foot_switch", "kill", "finger1_finger_pot_v"]
     assert "finger2_beta_deg" in header and "finger1_channel_fault" in header
     rows = finger_rows(path, 2)
     assert len(rows) == len(rig.results)
@@ -374,7 +374,7 @@ def test_hand_log_columns_and_readers(calibration, tmp_path) -> None:
     replay = ReplayDevice(path, finger=1)
     assert len(replay) == len(rig.results)
     assert replay.read(0.0).finger_pot_v == pytest.approx(readings[0].finger_pot_v[1], abs=1e-5)
-    with pytest.raises(ValueError, match="no finger 3"):
+    with pytest.raises(ValueError, match="no finger 4"):
         finger_rows(path, 3)
     from demo.summary import read_cycle_log
 
@@ -405,7 +405,7 @@ def test_simulated_hand_fingers_are_independent_worlds() -> None:
     assert isinstance(hand, SimulatedHand) and hand.fingers == 3
     r = hand.read_hand(0.15)
     assert r.t_s == pytest.approx(0.15)
-    # finger 2 starts 0.4 s later: still at its rest angle
+    # finger 3 starts 0.4 s later: still at its rest angle
     assert hand.devices[2].world.finger_deg == pytest.approx(SURFACES[2] - 30, abs=0.5)
     assert hand.devices[0].world.finger_deg > SURFACES[0] - 30 + 1
     with pytest.raises(ValueError, match="3 commands"):
@@ -427,13 +427,13 @@ def test_events_name_the_fingers_they_concern(calibration) -> None:
     )
     assert replace(res, fingers=fingers).events == (
         "all fingers: a",
-        "finger 0: b",
-        "finger 2: c",
+        "finger 1: b",
+        "finger 3: c",
     )
     fingers = tuple(
         replace(r, events=ev) for r, ev in zip(res.fingers, (("x",), (), ("x",)), strict=True)
     )
-    assert replace(res, fingers=fingers).events == ("fingers 0, 2: x",)
+    assert replace(res, fingers=fingers).events == ("fingers 1, 3: x",)
 
 
 def test_terminal_and_scripted_pedal_act_on_the_whole_hand() -> None:

@@ -31,7 +31,7 @@ def test_help_names_the_hand_flags(capsys) -> None:
     assert main(["--help"]) == 0
     text = capsys.readouterr().out
     for flag in ("--fingers N", "--finger-stagger", "--finger-param", "--sensor-fault",
-                 "finger0_beta_deg", "one foot switch"):  # fmt: skip
+                 "finger1_beta_deg", "one foot switch"):  # fmt: skip
         assert flag in text, flag
 
 
@@ -48,8 +48,8 @@ def test_bad_finger_counts_exit_2_naming_the_flag(capsys, value) -> None:
         (["--fingers", "3", "--device", "firmata", "--board", "x"], "drives one finger"),
         (["--fingers", "2", "--device", "replay", "--replay-log", "x"], "drives one finger"),
         (["--fingers", "3", "--scene", "hard_grazing_tap"], "a --scene describes one finger"),
-        (["--fingers", "3", "--finger-param", "3:press_deg=70"], "finger 3 does not exist"),
-        (["--fingers", "3", "--sensor-fault", "4:1.0"], "finger 4 does not exist"),
+        (["--fingers", "3", "--finger-param", "4:press_deg=70"], "finger 4 does not exist"),
+        (["--fingers", "3", "--sensor-fault", "5:1.0"], "finger 5 does not exist with --fingers 3"),
         (["--fingers", "2", "--finger-param", "1:press_deg=500"], "press_deg"),
         (["--fingers", "2", "--finger-param", "1:bogus=1"], "bogus"),
         (["--fingers", "2", "--sensor-fault", "1:soon"], "--sensor-fault 1"),
@@ -64,7 +64,7 @@ def test_hand_configuration_errors_exit_2_in_one_line(capsys, argv, says) -> Non
 
 
 def test_finger_items_are_checked_by_argparse(capsys) -> None:
-    for bad in ("x:press_deg=1", "7:press_deg=1", "press_deg=1"):
+    for bad in ("x:press_deg=1", "0:press_deg=1", "6:press_deg=1", "press_deg=1"):
         assert main(["--port", "x", "--fingers", "2", "--finger-param", bad]) == 2
         assert "--finger-param" in capsys.readouterr().err
 
@@ -74,8 +74,8 @@ def test_three_fingers_against_a_framed_display_each_reply_to_its_finger(
     socat_pair, spawn, tmp_path
 ) -> None:
     """Real processes: frames flow both ways; every command a finger acted on is the
-    display's answer for that finger and one of its own betas; finger 1's sensor
-    fails at 1.0 s and only finger 1 goes safe; the run ends cleanly with STOP."""
+    display's answer for that finger and one of its own betas; finger 2's sensor
+    fails at 1.0 s and only finger 2 goes safe; the run ends cleanly with STOP."""
     a, b = socat_pair
     display = spawn(_peer(a), name="display")
     display.wait_for_line("READY ")
@@ -83,7 +83,7 @@ def test_three_fingers_against_a_framed_display_each_reply_to_its_finger(
     hp = spawn(
         [*HAPTIC, "--port", b, "--fingers", "3", "--operator", "tap", "--seconds", "2",
          "--log", str(log), "--no-keys", "--realtime", "off", "--watchdog", "2",
-         "--sensor-fault", "1:1.0", "--finger-param", "2:press_deg=70"],
+         "--sensor-fault", "2:1.0", "--finger-param", "3:press_deg=70"],
         name="haptic",
     )  # fmt: skip
     ready = hp.wait_for_line("READY ", timeout_s=60)
@@ -99,12 +99,12 @@ def test_three_fingers_against_a_framed_display_each_reply_to_its_finger(
     assert shown["fingers"] == 3 and shown["frames_lost"] == 0 and shown["frames"] > 20
     err = hp.stderr()
     assert "vr-pc accepts 3 fingers" in err
-    assert "finger 1: channel fault: bend pot out of range" in err
-    assert "finger 0: channel fault" not in err and "finger 2: channel fault" not in err
-    assert "finger 0: rate" not in err and "; finger 2: " in err  # per-finger progress
+    assert "finger 2: channel fault: bend pot out of range" in err
+    assert "finger 1: channel fault" not in err and "finger 3: channel fault" not in err
+    assert "finger 1: rate" not in err and "; finger 3: " in err  # per-finger progress
 
     meta = json.loads((tmp_path / "hand.meta.json").read_text())
-    assert meta["fingers"] == 3 and meta["finger_params"] == ["2:press_deg=70"]
+    assert meta["fingers"] == 3 and meta["finger_params"] == ["3:press_deg=70"]
     for i in range(3):
         rows = finger_rows(log, i)
         assert rows[-1]["drive"] == "off"  # the final safe row
