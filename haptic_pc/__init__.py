@@ -31,6 +31,9 @@ from shared.device import (
     DeviceError,
     DriveMode,
     EndOfInput,
+    HandDevice,
+    HandReading,
+    OneFingerHand,
     SensorReading,
     checked_command,
     safe_command,
@@ -52,12 +55,19 @@ from .controllers import (
     make_controller,
 )
 from .core import CoreConfig, CycleResult, HapticCore, exchange_every_for
+from .hand import ChannelCheck, HandCore, HandCycleResult
 from .pwm import ErrorAccumulatingPwm, NestedLoopPwm, make_modulator
 from .safety import SafetyConfig
 
 __all__ = [
     "CONTROLLERS",
     "ActuatorCommand",
+    "ChannelCheck",
+    "HandCore",
+    "HandCycleResult",
+    "HandDevice",
+    "HandReading",
+    "OneFingerHand",
     "BrakingPulse",
     "Calibration",
     "CalibrationError",
