@@ -4,6 +4,11 @@
   run under a private Xvfb server (a real X window, real GL), the last frame it
   saved (it saves one every 2 s), and ``plot_<controller>.png``, the run's beta /
   drum / force figure;
+* ``vr_hand_grasp5.png``: vr-pc's hand view (headless EGL) of five fingers
+  closing on a cylinder (``--object cylinder:25``) over a socat pair, the
+  fingers scripted by a framed haptic stand-in (each starts 0.3 s after the
+  previous one, bends at 40 deg/s and stops 2 deg inside its surface; 29 frames/s),
+  every report frame answered by vr-pc;
 * ``report_top.png``, ``report_chapter4.png``, ``report_statistics.png``: a
   reduced report (chapter 2, chapter 4 with 4 subjects, the statistics; built
   into ``out/screens/report/``) as headless Chromium draws it, at the top and at
@@ -95,6 +100,65 @@ def demo_window(out: Path, seconds: float) -> list[Path]:
     return written
 
 
+def hand_window(out: Path) -> list[Path]:
+    import protocol
+    from shared.link import open_link
+    from vr_pc.grasp import parse_object, surface_angles_deg
+
+    tmp = out / ".hand"
+    tmp.mkdir(parents=True, exist_ok=True)
+    a, b = str(tmp / "ttyA"), str(tmp / "ttyB")
+    shot = out / "vr_hand_grasp5.png"
+    socat = subprocess.Popen(
+        ["bash", str(REPO / "tools" / "socat_pair.sh"), a, b], stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL, text=True, start_new_session=True,
+    )  # fmt: skip
+    vr = None
+    try:
+        if not (socat.stdout and socat.stdout.readline().startswith("PAIR ")):
+            raise RuntimeError("socat_pair.sh did not start")
+        vr = subprocess.Popen(
+            [sys.executable, "-m", "vr_pc", "--port", a, "--object", "cylinder:25", "--headless",
+             "--screenshot", str(shot), "--screenshot-every", "0.5"],
+            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+            start_new_session=True,
+        )  # fmt: skip
+        if not (vr.stdout and vr.stdout.readline().startswith("READY")):
+            raise RuntimeError("vr-pc did not start")
+        surfaces = surface_angles_deg(parse_object("cylinder:25"), 5)
+        link = open_link(b)
+        conn = protocol.HapticConnection(fingers=5, coding="decaff-a")
+        try:
+            deadline = time.monotonic() + 10
+            while not conn.fingers_settled:
+                if time.monotonic() > deadline:
+                    raise RuntimeError("vr-pc did not answer the finger offer")
+                if conn.state is not protocol.ConnectionState.OPEN:
+                    link.send_bytes(conn.hello(time.monotonic()))
+                conn.receive_data(link.receive(0.1), time.monotonic())
+            t0 = time.monotonic()
+            while (t := time.monotonic() - t0) < 5.0:
+                betas = [
+                    min(max(0, round(40 * (t - 0.3 * i))), round(s) + 2)
+                    for i, s in enumerate(surfaces)
+                ]
+                link.send_bytes(conn.send_frame(betas, time.monotonic()))
+                tick = t0 + (int(t * 29) + 1) / 29  # 29 frames/s, the demo's exchange rate
+                while (left := tick - time.monotonic()) > 0:
+                    conn.receive_data(link.receive(left), time.monotonic())
+            time.sleep(0.8)  # one more screenshot of the held grasp
+        finally:
+            link.close()
+    finally:
+        for proc in (vr, socat):
+            if proc is not None:
+                _stop(proc)
+        shutil.rmtree(tmp, ignore_errors=True)
+    if not shot.exists():
+        raise RuntimeError("vr-pc saved no hand screenshot")
+    return [shot]
+
+
 def report_pages(out: Path) -> list[Path]:
     rep = out / "report"
     res = subprocess.run(
@@ -140,6 +204,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if not args.skip_demo:
             written += demo_window(args.out, args.seconds)
+            written += hand_window(args.out)
         if not args.skip_report:
             written += report_pages(args.out)
     except (RuntimeError, BrowserUnavailable, subprocess.TimeoutExpired) as exc:
