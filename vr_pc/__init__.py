@@ -14,7 +14,11 @@ peer, for the lockstep runs), :mod:`~vr_pc.menu` (the
 terminal menu and scene files), :mod:`~vr_pc.live_controls` (keys that change
 the surface while running), :mod:`~vr_pc.responder` (the serial thread),
 :mod:`~vr_pc.view` (the only module that imports pyglet) and
-:mod:`~vr_pc.cli` (``vr-pc``). Importing this package never imports pyglet
+:mod:`~vr_pc.cli` (``vr-pc``). Several fingers: :mod:`~vr_pc.hand_model`
+(one contact model per finger, answering report frames slot by slot),
+:mod:`~vr_pc.grasp` (an object sets each finger's surface from the hand
+layout), :mod:`~vr_pc.hand_flags` (``--fingers`` / ``--surfaces`` /
+``--object`` resolved) and :mod:`~vr_pc.hand_scene` (the hand view, pure). Importing this package never imports pyglet
 or opens a port.
 """
 
