@@ -18,8 +18,8 @@ the surface while running), :mod:`~vr_pc.responder` (the serial thread),
 (one contact model per finger, answering report frames slot by slot),
 :mod:`~vr_pc.grasp` (an object sets each finger's surface from the hand
 layout), :mod:`~vr_pc.hand_flags` (``--fingers`` / ``--surfaces`` /
-``--object`` resolved) and :mod:`~vr_pc.hand_scene` (the hand view, pure). Importing this package never imports pyglet
-or opens a port.
+``--object`` resolved) and :mod:`~vr_pc.hand_scene` (the hand view, pure).
+Importing this package never imports pyglet or opens a port.
 """
 
 from .contact_model import (

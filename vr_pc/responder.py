@@ -234,6 +234,11 @@ class Responder:
         t_arrival = self._clock()
         answered = 0
         for ev in events:
+            if isinstance(ev, FingerAngle) and self.hand.fingers != 1:
+                if self.hand.follows:  # a following hand facing a one-finger haptic_pc
+                    self.hand.resize(1)
+                else:  # a fixed hand never takes a lone beta for one of its fingers
+                    self.refused = True
             if self.refused and isinstance(ev, (FingerAngle, ReportFrame)):
                 self.unanswered_refused += 1  # this session was refused: never answered
                 continue

@@ -256,3 +256,38 @@ def test_a_refused_sessions_reports_are_never_answered_until_a_new_hello():
     assert not responder.refused and responder.link_error is None
     link.send_bytes(two.send_frame((41, 61), 0.02))
     assert responder.service(0.5) == 1
+
+
+def test_a_following_hand_facing_one_finger_answers_it_as_finger_1():
+    hand = HandModel(SURFACES, surfaces_for=lambda n: SURFACES[:n])
+    responder, haptic, link, events = _framed(1, hand, None)
+    assert not any(isinstance(e, protocol.FingersRefused) for e in events)
+    link.send_bytes(haptic.send(protocol.FingerAngle(30), 0.02))
+    assert responder.service(0.5) == 1
+    assert responder.hand.fingers == 1
+    assert link.receive(0.5)[:1] == bytes((_expected(SURFACES[0], 30, ContactParams()),))
+
+
+def test_the_lockstep_display_peer_answers_frames_like_the_responder():
+    from vr_pc.display_peer import DisplayPeer
+
+    params = ContactParams()
+    peer = DisplayPeer(HandModel(SURFACES, params))
+    haptic = HapticConnection(fingers=3, coding="decaff-a")
+    haptic.hello(0.0)
+    # the peer's side of the handshake is done; the haptic side learns it from these
+    haptic.receive_data(
+        bytes((StatusCode.HELLO_ACK, StatusCode.CODING_ACCEPTED, StatusCode.FINGERS_ACCEPTED)),
+        0.0,
+    )
+    assert haptic.fingers == 3
+    out = b""
+    for i, b in enumerate(haptic.send_frame((41, 61, 81), 0.01)):
+        answer = bytes(peer(b, 0.01))
+        assert answer == b"" or i == 4  # nothing before the frame's end
+        out += answer
+    events = haptic.receive_data(out, 0.02)
+    (reply,) = [e for e in events if isinstance(e, protocol.FrameReply)]
+    want = [_expected(s, b, params) for s, b in zip(SURFACES, (41, 61, 81), strict=True)]
+    assert [protocol.encode_command(c) for c in reply.commands] == want
+    assert any(isinstance(e, protocol.AnnouncementFrame) for e in events)
