@@ -14,12 +14,14 @@ before anything else; a surface-class announcement frame follows when any
 finger has one due. haptic_pc's per-finger ``MODE_*`` announcement frames
 are noted per finger. The finger-count answer (accepted, or refused with the
 reason) is logged once per offer; a refusal also shows in the readout
-(:attr:`Responder.link_error`), and the refused session's reports are never
-answered (counted in :attr:`Responder.unanswered_refused`) until a new
-``HELLO`` starts another session: a one-finger haptic_pc facing a hand
-display gets no reply it could take for its own finger's. A hand whose fingers come from one object
-follows the count haptic_pc offers (:meth:`HandModel.resize`). One finger
-keeps the single-byte exchange described next, byte for byte.
+(:attr:`Responder.link_error`); a hand (N >= 2) never answers the refused
+session's reports (counted in :attr:`Responder.unanswered_refused`) until a
+new ``HELLO`` starts another session: a one-finger haptic_pc facing a hand
+display gets no reply it could take for its own finger's. A one-finger
+display answers every beta whatever came before, as it always has. A hand whose
+fingers come from one object follows the count haptic_pc offers
+(:meth:`HandModel.resize`). One finger keeps the single-byte exchange
+described next, byte for byte.
 
 The link's state is the endpoint's :class:`protocol.DisplayConnection`:
 it answers every ``HELLO`` (``HELLO_ACK``) and haptic_pc's coding
@@ -237,8 +239,14 @@ class Responder:
             if isinstance(ev, FingerAngle) and self.hand.fingers != 1:
                 if self.hand.follows:  # a following hand facing a one-finger haptic_pc
                     self.hand.resize(1)
-                else:  # a fixed hand never takes a lone beta for one of its fingers
+                elif not self.refused:  # a fixed hand never takes a lone beta for a finger's
                     self.refused = True
+                    log.error(
+                        "a one-finger beta reached a display of %d fingers: not answered "
+                        "(start haptic-pc with --fingers %d)",
+                        self.hand.fingers,
+                        self.hand.fingers,
+                    )
             if self.refused and isinstance(ev, (FingerAngle, ReportFrame)):
                 self.unanswered_refused += 1  # this session was refused: never answered
                 continue
@@ -301,7 +309,9 @@ class Responder:
     def _on_fingers(self, ev: FingersOffered) -> None:
         self.fingers_message = ev.message
         if not ev.accepted:
-            self.refused = True
+            # a hand never answers the refused session: a reply could only be another
+            # finger's; a one-finger display answers every beta, as it always has
+            self.refused = self.hand.fingers > 1 and not self.hand.follows
             self.link_error = self._refused_fingers = ev.message
             log.error("finger count refused: %s", ev.message)
             return
@@ -339,7 +349,9 @@ class Responder:
         p = self.model.params
         if not ev.accepted:
             self.coding_locked_to = None
-            self.link_error = f"refused haptic_pc's coding {ev.coding} (vr-pc --coding {p.coding})"
+            self.link_error = (
+                f"refused haptic_pc's coding {ev.coding} (vr-pc --coding {p.coding})"
+            )
             log.error(
                 "haptic_pc's controller needs the %s coding but vr-pc was started with "
                 "--coding %s: refused (restart vr-pc without --coding to follow it)",

@@ -291,3 +291,12 @@ def test_the_lockstep_display_peer_answers_frames_like_the_responder():
     want = [_expected(s, b, params) for s, b in zip(SURFACES, (41, 61, 81), strict=True)]
     assert [protocol.encode_command(c) for c in reply.commands] == want
     assert any(isinstance(e, protocol.AnnouncementFrame) for e in events)
+
+
+def test_a_one_finger_display_answers_every_beta_even_after_refusing_an_offer():
+    """Today's display, byte for byte: a random stream's offer must not silence it."""
+    responder, haptic, link, events = _framed(3, HandModel(SURFACES[:1]), 1)
+    assert any(isinstance(e, protocol.FingersRefused) for e in events)
+    link.send_bytes(bytes((40,)))
+    assert responder.service(0.5) == 1 and not responder.refused
+    assert link.receive(0.5)[:1] == bytes((_expected(SURFACES[0], 40, ContactParams()),))
