@@ -44,11 +44,11 @@ from .scene import (
     LAYER_TIP,
     LAYER_UNDER,
     TRACE_SPAN_S,
+    LayerBuilder,
     Layers,
-    _envelope,
-    _fmt_latency,
-    _Layers,
+    format_latency,
     link_line,
+    trace_envelope,
 )
 from .shapes import (
     BACKGROUND,
@@ -215,7 +215,7 @@ def _disc(centre: Point, radius: float, n: int = 72) -> tuple[Point, ...]:
     )
 
 
-def _trace(i: int, f: HandFinger, frame: HandFrame, lay: HandLayout, out: _Layers) -> None:
+def _trace(i: int, f: HandFinger, frame: HandFrame, lay: HandLayout, out: LayerBuilder) -> None:
     box = lay.trace_rect(i)
     if box is None:
         return
@@ -227,8 +227,8 @@ def _trace(i: int, f: HandFinger, frame: HandFrame, lay: HandLayout, out: _Layer
     out.add(LAYER_UNDER, Segment((x, sy), (x + w, sy), 1, SURFACE_TRACE))
     span, bs = TRACE_SPAN_S, frame.trace_bucket_s
     t0 = frame.now_s - span
-    beta = _envelope(f.trace, "beta_min", "beta_max", box, t0, span, bs, 180.0)
-    force = _envelope(f.trace, "force_min", "force_max", box, t0, span, bs, 100.0)
+    beta = trace_envelope(f.trace, "beta_min", "beta_max", box, t0, span, bs, 180.0)
+    force = trace_envelope(f.trace, "force_min", "force_max", box, t0, span, bs, 100.0)
     if len(beta) >= 2:
         out.add(LAYER_OVER, Polyline(beta, BETA_TRACE))
     if len(force) >= 2:
@@ -236,7 +236,7 @@ def _trace(i: int, f: HandFinger, frame: HandFrame, lay: HandLayout, out: _Layer
     out.add(LAYER_TEXT, Text(x + 2, y + h - 10, f"beta, F: last {span:g} s", 8, DIM))
 
 
-def _column(i: int, f: HandFinger, p: ContactParams, lay: HandLayout, out: _Layers) -> None:
+def _column(i: int, f: HandFinger, lay: HandLayout, out: LayerBuilder) -> None:
     x, y, w, h = lay.column_rect(i)
     out.add(LAYER_PANEL, Rect(x, y, w, h, PANEL))
     lengths = phalanx_lengths_m(f.layout.length_m)
@@ -313,10 +313,10 @@ def build_hand_frame(frame: HandFrame, layout: HandLayout | None = None) -> Laye
     lay = layout if layout is not None else HandLayout(fingers=n)
     if lay.fingers != n:
         raise ValueError(f"the layout has {lay.fingers} columns for {n} fingers")
-    out = _Layers()
+    out = LayerBuilder()
     out.add(LAYER_BACKGROUND, Rect(0, 0, lay.width, lay.height, BACKGROUND))
     for i, f in enumerate(frame.fingers):
-        _column(i, f, frame.params, lay, out)
+        _column(i, f, lay, out)
         _trace(i, f, frame, lay, out)
     x, y, w, h = lay.status_rect
     out.add(LAYER_PANEL, Rect(x, y, w, h, PANEL))
@@ -340,7 +340,8 @@ def build_hand_frame(frame: HandFrame, layout: HandLayout | None = None) -> Laye
             x + 8,
             y + h - 47,
             f"exchange {link.exchange_hz:.0f} frames/s   betas {link.betas}   reply latency "
-            f"median {_fmt_latency(link.latency_median_s)}  p99 {_fmt_latency(link.latency_p99_s)}",
+            f"median {format_latency(link.latency_median_s)}  "
+            f"p99 {format_latency(link.latency_p99_s)}",
             9,
             TEXT,
         ),

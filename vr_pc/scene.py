@@ -182,7 +182,7 @@ def surface_face_center_px(surface: Surface, params: ContactParams, layout: Layo
     return finger_px(surface.position_deg, params, layout).tip
 
 
-def _fmt_latency(s: float | None) -> str:
+def format_latency(s: float | None) -> str:
     if s is None:
         return "-"
     return f"{s * 1e3:.2f} ms" if s >= 1e-3 else f"{s * 1e6:.0f} µs"
@@ -225,13 +225,15 @@ def _command_text(state: ContactState) -> str:
     return f"{name}  (sent {state.reply_byte})"
 
 
-def _bar(out: _Layers, x: float, y: float, w: float, h: float, frac: float, color: Color) -> None:
+def _bar(
+    out: LayerBuilder, x: float, y: float, w: float, h: float, frac: float, color: Color
+) -> None:
     frac = min(max(frac, 0.0), 1.0)
     out.add(LAYER_UNDER, Rect(x, y, w, h, PATH))
     out.add(LAYER_OVER, Rect(x + 1, y + 1, (w - 2) * frac, h - 2, color))
 
 
-def _readout(frame: Frame, layout: Layout, out: _Layers) -> None:
+def _readout(frame: Frame, layout: Layout, out: LayerBuilder) -> None:
     x, y, w, h = layout.panel_rect
     out.add(LAYER_PANEL, Rect(x, y, w, h, PANEL))
     lx = x + 12
@@ -277,8 +279,8 @@ def _readout(frame: Frame, layout: Layout, out: _Layers) -> None:
     text(msg, color, 10)
     text(f"exchange {frame.link.exchange_hz:.0f} Hz   betas {frame.link.betas}", TEXT, 10, 5)
     text(
-        f"reply latency median {_fmt_latency(frame.link.latency_median_s)}"
-        f"  p99 {_fmt_latency(frame.link.latency_p99_s)}",
+        f"reply latency median {format_latency(frame.link.latency_median_s)}"
+        f"  p99 {format_latency(frame.link.latency_p99_s)}",
         TEXT,
         10,
         5,
@@ -289,7 +291,7 @@ def _readout(frame: Frame, layout: Layout, out: _Layers) -> None:
         text(help_line, DIM, 9, 2)
 
 
-def _envelope(
+def trace_envelope(
     buckets: Sequence[TraceBucket],
     lo_name: str,
     hi_name: str,
@@ -330,7 +332,7 @@ def trace_plot_box(layout: Layout) -> tuple[float, float, float, float]:
     return (x + 58, y + 22, w - 116, h - 44)
 
 
-def _traces(frame: Frame, layout: Layout, out: _Layers) -> None:
+def _traces(frame: Frame, layout: Layout, out: LayerBuilder) -> None:
     x, y, w, h = layout.trace_rect
     out.add(LAYER_PANEL, Rect(x, y, w, h, PANEL))
     ix, iy, iw, ih = trace_plot_box(layout)
@@ -372,8 +374,8 @@ def _traces(frame: Frame, layout: Layout, out: _Layers) -> None:
     t0 = frame.now_s - span
     box = (ix, iy, iw, ih)
     bs = frame.trace_bucket_s
-    beta = _envelope(frame.trace, "beta_min", "beta_max", box, t0, span, bs, 180.0)
-    force = _envelope(frame.trace, "force_min", "force_max", box, t0, span, bs, 100.0)
+    beta = trace_envelope(frame.trace, "beta_min", "beta_max", box, t0, span, bs, 180.0)
+    force = trace_envelope(frame.trace, "force_min", "force_max", box, t0, span, bs, 100.0)
     if len(beta) >= 2:
         out.add(LAYER_OVER, Polyline(beta, BETA_TRACE))
     if len(force) >= 2:
@@ -396,7 +398,9 @@ N_LAYERS = 8
 Layers = list[list[Shape]]
 
 
-class _Layers:
+class LayerBuilder:
+    """Shapes collected per layer (:data:`N_LAYERS` of them), for a frame's builder."""
+
     def __init__(self) -> None:
         self.layers: Layers = [[] for _ in range(N_LAYERS)]
 
@@ -416,7 +420,7 @@ def build_frame(frame: Frame, layout: Layout | None = None) -> Layers:
     """
     lay = layout if layout is not None else Layout()
     s, p = frame.surface, frame.params
-    out = _Layers()
+    out = LayerBuilder()
     out.add(LAYER_BACKGROUND, Rect(0, 0, lay.width, lay.height, BACKGROUND))
 
     # the fingertip's path over 0..180 deg, faint
