@@ -213,8 +213,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     g = p.add_argument_group(
         "hand (several fingers; without these flags: one finger, as always)",
-        "haptic_pc offers its finger count in the handshake; vr-pc accepts it when it "
-        "shows that many fingers (or one --object, which fits any count) and refuses "
+        "haptic_pc offers its finger count in the handshake; vr-pc accepts it when it\n"
+        "shows that many fingers (or one --object, which fits any count) and refuses\n"
         "otherwise, saying which flag to change, at both ends",
     )
     g.add_argument(
