@@ -189,10 +189,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     hand = p.add_argument_group(
         "hand (several fingers; the simulated device only)",
-        "N finger channels over one framed link: each finger its own calibration, drum "
-        "map, controller, safety and log columns (finger1_beta_deg, ...; finger 1 first); "
-        "one foot switch and one kill for the hand. A finger whose sensor fails goes safe "
-        "alone; the hand goes safe on link loss or STOP. vr-pc must accept the N (else exit 6).",
+        "N finger channels over one framed link: each finger its own calibration, drum\n"
+        "map, controller, safety and log columns (finger1_beta_deg, ...; finger 1\n"
+        "first); one foot switch and one kill for the hand. A finger whose sensor fails\n"
+        "goes safe alone; the hand goes safe on link loss or STOP. vr-pc must accept\n"
+        "the N (else exit 6).",
     )
     FLAG_RANGES.add(
         hand,
