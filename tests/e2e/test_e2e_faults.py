@@ -235,9 +235,10 @@ def test_invalid_report_bytes_are_counted_and_get_no_reply(socat_pair, spawn, e2
     stats = tmp_path / "vr.json"
     vr = _start_vr(spawn, e2e, a, stats)
     invalid = [x for x in range(256) if isinstance(protocol.decode_report(x), protocol.Invalid)]
-    # 181 betas; 25 report-direction status codes: 11 for one finger, and for several
-    # the 4 finger-count offers and the 10 frame codes (8 starts, announce, end)
-    assert len(invalid) == 256 - 181 - 25
+    # 181 betas; 45 report-direction status codes: 11 for one finger, for several
+    # the 4 finger-count offers and the 10 frame codes (8 starts, announce, end), and
+    # the 20 exchange-period codes (12 first codes, 8 second codes)
+    assert len(invalid) == 256 - 181 - 45
     link = open_link(b)
     try:
         _handshake(link)
