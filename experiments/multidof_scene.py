@@ -58,7 +58,7 @@ from kinematics.zones import Box, Plane, Shape
 from shared.ranges import Range
 from simulation.mechanisms.bilateral import LEVER_M
 from simulation.mechanisms.plants import PrismaticPlant, RevolutePlant, RRRPlant, ThreePPlant
-from simulation.scene import SceneError, apply_overrides
+from simulation.scene import SceneError, apply_overrides, check_value, expected
 
 from .multidof_loop import CONTROLLERS, DEFAULT_WIRE_DELAY_S, LoopConfig, run_loop
 
@@ -113,31 +113,14 @@ DEFAULTS = {
 }  # fmt: skip
 
 
-def _expect(where: str, value: Any, what: str) -> SceneError:
-    return SceneError(f"{where} = {value!r}: expected {what}")
+_expect = expected
 
 
 def _check(where: str, value: Any, kind: Any) -> Any:
-    if kind is str:
-        if not isinstance(value, str):
-            raise _expect(where, value, "a string")
-        return value
-    if kind is bool:
-        if not isinstance(value, bool):
-            raise _expect(where, value, "true or false")
-        return value
-    if isinstance(kind, tuple):
-        if value not in kind:
-            raise _expect(where, value, "one of " + ", ".join(repr(k) for k in kind))
-        return value
+    """The finger scenes' value check (:func:`simulation.scene.check_value`) plus ``"vec3"``."""
     if kind == "vec3":
         return _vec(where, value, 3, _POS)
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise _expect(where, value, f"a number, {kind.describe()}")
-    what, x = kind.problem(value)
-    if what is not None:
-        raise SceneError(f"{where} = {value!r} {what}: expected {kind.describe()}")
-    return x
+    return check_value(where, value, kind)
 
 
 def _vec(where: str, value: Any, n: int, rng: Range) -> tuple[float, ...]:

@@ -118,29 +118,32 @@ TOP_KEYS = (
 KNOWN_CONTROLLERS = ("none",)
 
 
-def _expect(where: str, value: Any, what: str) -> SceneError:
+def expected(where: str, value: Any, what: str) -> SceneError:
+    """The one-line error for a scene value of the wrong kind (``key = value: expected ...``)."""
     return SceneError(f"{where} = {value!r}: expected {what}")
 
 
-def _check(where: str, value: Any, kind: Any) -> Any:
+def check_value(where: str, value: Any, kind: Any) -> Any:
+    """``value`` checked against ``kind`` (str, bool, a tuple of choices, ``"uint"`` or a
+    :class:`~shared.ranges.Range`), or a :class:`SceneError` naming ``where``."""
     if kind is str:
         if not isinstance(value, str):
-            raise _expect(where, value, "a string")
+            raise expected(where, value, "a string")
         return value
     if kind is bool:
         if not isinstance(value, bool):
-            raise _expect(where, value, "true or false")
+            raise expected(where, value, "true or false")
         return value
     if isinstance(kind, tuple):
         if value not in kind:
-            raise _expect(where, value, "one of " + ", ".join(repr(k) for k in kind))
+            raise expected(where, value, "one of " + ", ".join(repr(k) for k in kind))
         return value
     if kind == "uint":
         if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise _expect(where, value, "a whole number >= 0")
+            raise expected(where, value, "a whole number >= 0")
         return value
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise _expect(where, value, f"a number, {kind.describe()}")
+        raise expected(where, value, f"a number, {kind.describe()}")
     what, x = kind.problem(value)
     if what is not None:
         raise SceneError(f"{where} = {value!r} {what}: expected {kind.describe()}")
@@ -149,7 +152,7 @@ def _check(where: str, value: Any, kind: Any) -> Any:
 
 def _dataclass_section(where: str, table: Any, cls: type, ranges: Mapping[str, Range]) -> Any:
     if not isinstance(table, Mapping):
-        raise _expect(where, table, "a table")
+        raise expected(where, table, "a table")
     known = {f.name: f for f in fields(cls)}
     values = {}
     for key, value in table.items():
@@ -158,7 +161,7 @@ def _dataclass_section(where: str, table: Any, cls: type, ranges: Mapping[str, R
         kind = ranges.get(key, bool if isinstance(known[key].default, bool) else None)
         if kind is None:  # a new numeric field must state its range here first
             raise SceneError(f"{where}.{key}: no stated range (a bug: add it to {where} keys)")
-        values[key] = _check(f"{where}.{key}", value, kind)
+        values[key] = check_value(f"{where}.{key}", value, kind)
     return cls(**values)
 
 
@@ -291,21 +294,21 @@ def _parse(raw: Mapping[str, Any]) -> Scene:
             raise SceneError(f"{key}: unknown table; known: {', '.join(TOP_KEYS)}")
     sc = raw.get("scene", {})
     if not isinstance(sc, Mapping):
-        raise _expect("scene", sc, "a table")
+        raise expected("scene", sc, "a table")
     for key, value in sc.items():
         if key not in SCENE_KEYS:
             raise SceneError(f"scene.{key}: unknown key; known: {', '.join(SCENE_KEYS)}")
-        _check(f"scene.{key}", value, SCENE_KEYS[key])
+        check_value(f"scene.{key}", value, SCENE_KEYS[key])
     controller = sc.get("controller", "none")
     if controller not in KNOWN_CONTROLLERS:
-        raise _expect("scene.controller", controller, "one of " + ", ".join(KNOWN_CONTROLLERS))
+        raise expected("scene.controller", controller, "one of " + ", ".join(KNOWN_CONTROLLERS))
     wt = raw.get("world", {})
     if not isinstance(wt, Mapping):
-        raise _expect("world", wt, "a table")
+        raise expected("world", wt, "a table")
     for key, value in wt.items():
         if key not in WORLD_KEYS:
             raise SceneError(f"world.{key}: unknown key; known: {', '.join(WORLD_KEYS)}")
-        _check(f"world.{key}", value, WORLD_KEYS[key])
+        check_value(f"world.{key}", value, WORLD_KEYS[key])
     finger = _dataclass_section("finger", raw.get("finger", {}), FingerParams, FINGER_KEYS)
     drum = _dataclass_section("drum", raw.get("drum", {}), DrumParams, DRUM_KEYS)
     wall = None
@@ -318,11 +321,11 @@ def _parse(raw: Mapping[str, Any]) -> Scene:
         raise SceneError(f"world: {exc}") from None
     _require(raw)  # after the values present are checked: a bad value is named first
     if not isinstance(raw["operator"], Mapping):
-        raise _expect("operator", raw["operator"], "a table")
+        raise expected("operator", raw["operator"], "a table")
     op = dict(raw["operator"])
     script_name = op.pop("script", None)
     if script_name not in SCRIPTS:
-        raise _expect("operator.script", script_name, "one of " + ", ".join(SCRIPTS))
+        raise expected("operator.script", script_name, "one of " + ", ".join(SCRIPTS))
     subject_seed = op.pop("subject_seed", None)
     allowed = [f.name for f in fields(SCRIPTS[script_name])]
     for key, value in op.items():
@@ -333,13 +336,13 @@ def _parse(raw: Mapping[str, Any]) -> Scene:
                 + ", subject_seed"
             )
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise _expect(f"operator.{key}", value, "a number")
+            raise expected(f"operator.{key}", value, "a number")
     try:
         script = make_script(script_name, **check_params(script_name, op, "operator."))
     except ValueError as exc:
         raise SceneError(str(exc)) from None
     if subject_seed is not None:
-        seed = _check("operator.subject_seed", subject_seed, "uint")
+        seed = check_value("operator.subject_seed", subject_seed, "uint")
         subject = random_subject(seed)
         finger = dataclasses.replace(
             finger,
@@ -350,7 +353,7 @@ def _parse(raw: Mapping[str, Any]) -> Scene:
         script = script.with_subject(subject)
     effects = raw.get("effects", {})
     if not isinstance(effects, Mapping):
-        raise _expect("effects", effects, "a table of effect tables")
+        raise expected("effects", effects, "a table of effect tables")
     for name in effects:
         if name not in EFFECTS:
             raise SceneError(f"effects.{name}: unknown effect; known effects: {', '.join(EFFECTS)}")
@@ -386,12 +389,12 @@ def _intervals(raw: Mapping[str, Any], table: str, key: str) -> list[tuple[float
     if not tab:
         return out
     if not isinstance(tab, Mapping) or set(tab) - {key}:
-        raise _expect(table, tab, f"a table with '{key}' = [[t0, t1], ...]")
+        raise expected(table, tab, f"a table with '{key}' = [[t0, t1], ...]")
     for i, pair in enumerate(tab.get(key, [])):
         where = f"{table}.{key}[{i}]"
         if not (isinstance(pair, list) and len(pair) == 2):
-            raise _expect(where, pair, "[t0_s, t1_s]")
-        a, b = (_check(where, v, _TIME) for v in pair)
+            raise expected(where, pair, "[t0_s, t1_s]")
+        a, b = (check_value(where, v, _TIME) for v in pair)
         out.append((a, b))
     return out
 
