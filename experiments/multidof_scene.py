@@ -40,7 +40,6 @@ the revolute joint's lever, null for the other mechanisms), plus
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -58,7 +57,13 @@ from kinematics.zones import Box, Plane, Shape
 from shared.ranges import Range
 from simulation.mechanisms.bilateral import LEVER_M
 from simulation.mechanisms.plants import PrismaticPlant, RevolutePlant, RRRPlant, ThreePPlant
-from simulation.scene import SceneError, apply_overrides, check_value, expected
+from simulation.scene import (
+    SceneError,
+    apply_overrides,
+    check_value,
+    expected,
+    read_scene_table,
+)
 
 from .multidof_loop import CONTROLLERS, DEFAULT_WIRE_DELAY_S, LoopConfig, run_loop
 
@@ -315,27 +320,11 @@ def _parse(raw: Mapping[str, Any]) -> MultidofScene:
     )
 
 
-def _read(path: str | Path) -> dict:
-    """The raw table, or SceneError with the finger loader's messages."""
-    try:
-        return tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise SceneError(f"{path}: no such scene file") from None
-    except IsADirectoryError:
-        raise SceneError(f"{path}: is a directory, not a scene file") from None
-    except OSError as exc:
-        raise SceneError(f"{path}: cannot read the scene file: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise SceneError(f"{path}: not valid TOML: not UTF-8 text (a binary file?)") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SceneError(f"{path}: not valid TOML: {exc}") from None
-
-
 def is_multidof(path: str | Path) -> bool:
     """True when the file's ``[scene]`` names a ``mechanism`` (False if unreadable:
     the finger loader then says why)."""
     try:
-        raw = _read(path)
+        raw = read_scene_table(path)
     except SceneError:
         return False
     sc = raw.get("scene")
@@ -343,7 +332,7 @@ def is_multidof(path: str | Path) -> bool:
 
 
 def load_multidof(path: str | Path, overrides: Sequence[str] = ()) -> MultidofScene:
-    raw = apply_overrides(_read(path), overrides)
+    raw = apply_overrides(read_scene_table(path), overrides)
     return parse_multidof(raw, str(path))
 
 

@@ -399,11 +399,10 @@ def _intervals(raw: Mapping[str, Any], table: str, key: str) -> list[tuple[float
     return out
 
 
-def load_scene(path: str | Path, overrides: Sequence[str] = ()) -> Scene:
-    """Read, override and validate a scene file."""
-    path = Path(path)
+def read_scene_table(path: str | Path) -> dict:
+    """A scene file's raw TOML table, or a one-line :class:`SceneError` saying why not."""
     try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+        return tomllib.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise SceneError(f"{path}: no such scene file") from None
     except IsADirectoryError:
@@ -414,6 +413,12 @@ def load_scene(path: str | Path, overrides: Sequence[str] = ()) -> Scene:
         raise SceneError(f"{path}: not valid TOML: not UTF-8 text (a binary file?)") from None
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(f"{path}: not valid TOML: {exc}") from None
+
+
+def load_scene(path: str | Path, overrides: Sequence[str] = ()) -> Scene:
+    """Read, override and validate a scene file."""
+    path = Path(path)
+    raw = read_scene_table(path)
     if not raw:
         raise SceneError(f"{path}: empty scene file; a scene states [scene], [world], [operator]")
     return parse_scene(apply_overrides(raw, overrides), str(path))
