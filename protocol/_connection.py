@@ -846,18 +846,20 @@ class DisplayConnection(_Connection):
                     FingersOffered(1, 1, True, "haptic_pc offers no frames: one finger, unframed")
                 )
             return
+        self._refuse(
+            1,
+            shown,
+            f"haptic_pc drives one finger (its hello carried no offer); this display shows "
+            f"{shown}: refused (start haptic-pc with --fingers {shown}, or vr-pc with "
+            "--fingers 1)",
+            out,
+        )
+
+    def _refuse(self, offered: int, shown: int, message: str, out: list) -> None:
+        """Answer ``FINGERS_REFUSED_<shown>`` and stay one finger, unframed."""
         self._set_fingers(1)
         self._out.append(int(REFUSED_CODES[shown]))
-        out.append(
-            FingersOffered(
-                1,
-                shown,
-                False,
-                f"haptic_pc drives one finger (its hello carried no offer); this display shows "
-                f"{shown}: refused (start haptic-pc with --fingers {shown}, or vr-pc with "
-                "--fingers 1)",
-            )
-        )
+        out.append(FingersOffered(offered, shown, False, message))
 
     def _offer(self, code: StatusCode, out: list) -> None:
         if not self._offer_pending:
@@ -871,16 +873,12 @@ class DisplayConnection(_Connection):
             self._out.append(int(StatusCode.FINGERS_ACCEPTED))
             out.append(FingersOffered(n, n, True, f"haptic_pc offers {n} fingers: accepted"))
             return
-        self._set_fingers(1)
-        self._out.append(int(REFUSED_CODES[shown]))
-        out.append(
-            FingersOffered(
-                n,
-                shown,
-                False,
-                f"haptic_pc offers {n} fingers; this display shows {shown}: refused (start "
-                f"vr-pc with --fingers {n}, or haptic-pc with --fingers {shown})",
-            )
+        self._refuse(
+            n,
+            shown,
+            f"haptic_pc offers {n} fingers; this display shows {shown}: refused (start "
+            f"vr-pc with --fingers {n}, or haptic-pc with --fingers {shown})",
+            out,
         )
 
     @property
