@@ -48,6 +48,7 @@ from ._events import (
     FrameReply,
     HandshakeDone,
     LinkError,
+    MechanismRefused,
     PeerBack,
     PeerHello,
     PeerSilent,
@@ -57,6 +58,14 @@ from ._events import (
     ReportFrame,
 )
 from ._frames import FRAME_TRANSITIONS, FrameAssembler, FramePhase, frame_bytes
+from ._joints import (
+    MECHANISM_JOINTS,
+    JointCode,
+    decode_positions,
+    encode_positions,
+    joint_codes,
+    mechanism_slots,
+)
 from ._messages import Command, FingerAngle, Force, Invalid, PreContact, Report, Status
 from ._table import (
     ALPHA_MAX_DEG,
@@ -68,8 +77,11 @@ from ._table import (
     FORCE_OFFSET,
     FRAME_SEQUENCE,
     MAX_FINGERS,
+    MAX_SLOTS,
+    MECHANISM_CODES,
     OFFER_CODES,
     OFFER_FINGERS,
+    OFFER_MECHANISMS,
     PERIOD_HIGH,
     PERIOD_LOW,
     PERIOD_MAX_MS,
@@ -109,6 +121,16 @@ __all__ = [
     "FramePhase",
     "FrameReply",
     "MAX_FINGERS",
+    "MAX_SLOTS",
+    "MECHANISM_CODES",
+    "MECHANISM_JOINTS",
+    "OFFER_MECHANISMS",
+    "JointCode",
+    "MechanismRefused",
+    "decode_positions",
+    "encode_positions",
+    "joint_codes",
+    "mechanism_slots",
     "OFFER_CODES",
     "OFFER_FINGERS",
     "REFUSED_CODES",

@@ -34,6 +34,12 @@ What it guarantees, however the bytes are grouped into calls:
   outstanding report frame of the same sequence number (older ones are
   dropped as unanswered), so one lost reply frame never shifts the pairing.
   One finger sends no offer and no frame: today's exchange, byte for byte.
+* a mechanism (see :mod:`protocol._joints`): haptic_pc offers it
+  (``OFFER_MECHANISM_*``) in place of a finger count; vr_pc showing the same
+  mechanism accepts (``MECHANISM_ACCEPTED``) and both frame 2 J slots; any
+  other display refuses (``MECHANISM_REFUSED``), and so does a mechanism
+  display offered fingers or nothing. An unanswered mechanism offer is an
+  error: a mechanism has no one-finger fallback.
 
 States (the transitions are the table :data:`TRANSITIONS`)::
 
@@ -64,6 +70,7 @@ from ._events import (
     FrameReply,
     HandshakeDone,
     LinkError,
+    MechanismRefused,
     PeerBack,
     PeerHello,
     PeerSilent,
@@ -73,14 +80,17 @@ from ._events import (
     ReportFrame,
 )
 from ._frames import FrameAssembler, FrameDone, FramePhase, check_fingers, encode_frame
+from ._joints import mechanism_slots
 from ._messages import FingerAngle, Force, Invalid, PreContact, Status
 from ._table import (
     CODING_CODES,
     CODING_NAMES,
     FRAME_SEQUENCE,
-    MAX_FINGERS,
+    MAX_SLOTS,
+    MECHANISM_CODES,
     OFFER_CODES,
     OFFER_FINGERS,
+    OFFER_MECHANISMS,
     PERIOD_HIGH,
     PERIOD_LOW,
     REFUSED_CODES,
@@ -93,7 +103,8 @@ from ._table import (
     period_codes,
 )
 
-_OFFER_BYTES = frozenset(int(code) for code in OFFER_FINGERS)
+_OFFER_BYTES = frozenset(int(code) for code in (*OFFER_FINGERS, *OFFER_MECHANISMS))
+_MECHANISM_ANSWERS = (StatusCode.MECHANISM_ACCEPTED, StatusCode.MECHANISM_REFUSED)
 _PERIOD_HIGH_OF = {int(code): h for h, code in enumerate(PERIOD_HIGH)}
 _PERIOD_LOW_OF = {int(code): low for low, code in enumerate(PERIOD_LOW)}
 #: Bytes that keep the handshake's announcement window open on vr_pc's side.
@@ -236,8 +247,11 @@ class _Connection:
         # one decoded message and role per byte value: no decoding work per byte
         self._msg = tuple(decode(b) for b in range(256))
         self._role = tuple(_role(m) for m in self._msg)
-        #: The finger count in use (1: unframed, today's exchange).
+        #: The finger count in use (1: unframed, today's exchange); for a mechanism, the
+        #: slots of each frame (two a joint).
         self.fingers = 1
+        #: The mechanism agreed (None: fingers).
+        self.mechanism: str | None = None
         self._framer: FrameAssembler | None = None
         #: vr_pc: the byte after a coding announcement may be haptic_pc's offer.
         self._offer_pending = False
@@ -490,6 +504,9 @@ class HapticConnection(_Connection):
             (and offer), whole ms 1..95 (:func:`protocol.period_codes`), or None
             to announce none (today's handshake; only a controller whose display
             rule needs T announces it).
+        mechanism: a mechanism to offer in place of fingers (``prismatic``,
+            ``revolute``, ``3p``, ``rrr``; ``fingers`` must then be 1): frames of
+            two slots a joint once :class:`FingersAgreed` says so.
     """
 
     side = Side.HAPTIC
@@ -504,8 +521,14 @@ class HapticConnection(_Connection):
         coding_window_s: float = 1.0,
         fingers: int = 1,
         exchange_period_ms: int | None = None,
+        mechanism: str | None = None,
     ) -> None:
         check_fingers("fingers", fingers)
+        if mechanism is not None:
+            slots = mechanism_slots(mechanism)  # ValueError for an unknown mechanism
+            if fingers != 1:
+                raise ValueError("a mechanism is offered in place of fingers: fingers must be 1")
+            fingers = slots
         #: The period announcement's two bytes (b"" when none is announced).
         self._period_bytes = b"" if exchange_period_ms is None else period_codes(exchange_period_ms)
         self.exchange_period_ms = exchange_period_ms
@@ -528,8 +551,11 @@ class HapticConnection(_Connection):
         #: stray 227 in a noisy stream later on must not end the run).
         self.coding_window_s = coding_window_s
         self._hello_s = float("-inf")
-        #: The finger count offered; :attr:`fingers` is the one agreed (1 until then).
+        #: The finger count offered (a mechanism's slot count); :attr:`fingers` is the
+        #: one agreed (1 until then).
         self.fingers_offered = fingers
+        #: The mechanism offered (None: fingers).
+        self.mechanism_offered = mechanism
         #: True once the finger count is decided (at once for one finger).
         self.fingers_settled = fingers == 1
         self._fingers_answered = False
@@ -553,6 +579,8 @@ class HapticConnection(_Connection):
         return head + self._offer() + self._period_bytes
 
     def _offer(self) -> bytes:
+        if self.mechanism_offered is not None:
+            return bytes((int(MECHANISM_CODES[self.mechanism_offered]),))
         if self.fingers_offered == 1:
             return b""
         return bytes((int(OFFER_CODES[self.fingers_offered]),))
@@ -568,6 +596,14 @@ class HapticConnection(_Connection):
             and now_s - self._hello_s > self.coding_window_s
         ):
             self._fingers_answered = True
+            if self.mechanism_offered is not None:
+                self._mechanism_refused(
+                    f"vr_pc left the offer of the {self.mechanism_offered} mechanism unanswered "
+                    f"for {self.coding_window_s:g} s (a display that predates mechanisms): "
+                    f"start vr-pc with --mechanism {self.mechanism_offered}",
+                    out,
+                )
+                return out
             self._agree(
                 1,
                 f"vr_pc left the offer of {self.fingers_offered} fingers unanswered for "
@@ -657,9 +693,53 @@ class HapticConnection(_Connection):
         commands = tuple(self._msg[x] for x in done.slots)
         out.append(FrameReply(commands, betas, sent, seq))
 
+    def _mechanism_refused(self, reason: str, out: list) -> None:
+        self.fingers_settled = True
+        self._go(_Input.FAULT)
+        self.error = reason
+        out.append(MechanismRefused(reason, True, self.fingers_offered, 0))
+
+    def _mechanism_answer(self, code: StatusCode, now_s: float, out: list) -> None:
+        """MECHANISM_ACCEPTED / MECHANISM_REFUSED: the answer to our mechanism offer, or
+        (refused) a mechanism display's answer to our finger offer."""
+        late = now_s - self._hello_s > self.coding_window_s or self._fingers_answered
+        m = self.mechanism_offered
+        if (
+            late
+            or self.fingers_offered == 1
+            or (m is None and code is StatusCode.MECHANISM_ACCEPTED)
+        ):
+            self.stats.unexpected += 1  # nobody asked (one finger never faults on these)
+            return
+        self._fingers_answered = True
+        if code is StatusCode.MECHANISM_ACCEPTED:
+            self.mechanism = m
+            self._agree(
+                self.fingers_offered,
+                f"vr_pc accepts the {m} mechanism: framed exchange, {self.fingers_offered} "
+                "slots (two a joint)",
+                out,
+            )
+            return
+        if m is None:
+            reason = (
+                f"vr_pc shows a mechanism and refuses the {self.fingers_offered} fingers this "
+                "haptic_pc drives: start vr-pc with --fingers "
+                f"{self.fingers_offered}, or haptic-pc with --mechanism"
+            )
+        else:
+            reason = (
+                f"vr_pc refuses the {m} mechanism this haptic_pc drives (it shows another "
+                f"mechanism, or fingers): start vr-pc with --mechanism {m}"
+            )
+        self._mechanism_refused(reason, out)
+
     def _fingers_answer(self, code: StatusCode, now_s: float, out: list) -> None:
         st = self.stats
         n = self.fingers_offered
+        if self.mechanism_offered is not None:
+            st.unexpected += 1  # a finger answer to a mechanism offer: noise
+            return
         refused = REFUSED_FINGERS.get(code)
         late = now_s - self._hello_s > self.coding_window_s or self._fingers_answered
         if late or n == 1 or refused == n:
@@ -725,6 +805,8 @@ class HapticConnection(_Connection):
                 out.append(PeerHello())
         elif code is StatusCode.FINGERS_ACCEPTED or code in REFUSED_FINGERS:
             self._fingers_answer(code, now_s, out)
+        elif code in _MECHANISM_ANSWERS:
+            self._mechanism_answer(code, now_s, out)
         elif now_s - self._hello_s > self.coding_window_s or self.coding_accepted:
             st.unexpected += 1  # a coding answer nobody asked for: ignored
         elif code is StatusCode.CODING_ACCEPTED:
@@ -754,6 +836,11 @@ class DisplayConnection(_Connection):
             haptic_pc's offer. An offer of another count is refused with
             ``FINGERS_REFUSED_k`` (k = this count); so is a one-finger
             haptic_pc (no offer) when this display shows k >= 2.
+        mechanism: the mechanism this display shows (``prismatic``, ``revolute``,
+            ``3p``, ``rrr``), or None (fingers). Only the same mechanism's offer
+            is accepted; anything else (another mechanism, fingers, no offer) is
+            answered ``MECHANISM_REFUSED``, and so is a mechanism offered to a
+            finger display.
     """
 
     side = Side.DISPLAY
@@ -766,9 +853,12 @@ class DisplayConnection(_Connection):
         watchdog_s: float = 0.5,
         max_bytes_per_call: int = 256,
         fingers: int | None = 1,
+        mechanism: str | None = None,
     ) -> None:
         if fingers is not None:
             check_fingers("fingers", fingers)
+        if mechanism is not None:
+            mechanism_slots(mechanism)  # ValueError for an unknown mechanism
         if coding not in ("decaff-a", "decaff-b"):
             raise ValueError(f"coding must be decaff-a or decaff-b, got {coding!r}")
         super().__init__(
@@ -783,6 +873,8 @@ class DisplayConnection(_Connection):
         self._asked_s = float("-inf")
         #: The fingers this display shows (None: whatever haptic_pc offers).
         self.display_fingers = fingers
+        #: The mechanism this display shows (None: fingers).
+        self.display_mechanism = mechanism
         #: The exchange period haptic_pc announced last, ms (None: none announced).
         self.peer_period_ms: int | None = None
 
@@ -833,11 +925,20 @@ class DisplayConnection(_Connection):
         elif self.state is ConnectionState.IDLE:
             # frames from a haptic_pc we have no session with (vr_pc restarted while it
             # ran framed): ask for one, and never take a slot for a one-finger beta
-            self._skip_slots = MAX_FINGERS
+            self._skip_slots = MAX_SLOTS
             self._ask_for_session(now_s)
 
     def _no_offer(self, out: list) -> None:
         # haptic_pc's hello carried no offer: a one-finger (or older) haptic_pc
+        if self.display_mechanism is not None:
+            self._refuse_for_mechanism(
+                1,
+                "haptic_pc drives one finger (its hello carried no offer); this display "
+                f"shows the {self.display_mechanism} mechanism: refused (start haptic-pc "
+                f"with --mechanism {self.display_mechanism})",
+                out,
+            )
+            return
         shown = self.display_fingers
         if shown is None or shown == 1:
             if self.fingers != 1:
@@ -861,12 +962,64 @@ class DisplayConnection(_Connection):
         self._out.append(int(REFUSED_CODES[shown]))
         out.append(FingersOffered(offered, shown, False, message))
 
+    def _refuse_for_mechanism(self, offered: int, message: str, out: list) -> None:
+        """Answer ``MECHANISM_REFUSED`` and stay one finger, unframed."""
+        self._set_fingers(1)
+        self.mechanism = None
+        self._out.append(int(StatusCode.MECHANISM_REFUSED))
+        out.append(FingersOffered(offered, 0, False, message))
+
+    def _mechanism_offer(self, code: StatusCode, out: list) -> None:
+        m = OFFER_MECHANISMS[code]
+        slots = mechanism_slots(m)
+        shown = self.display_mechanism
+        if shown == m:
+            self._set_fingers(slots)
+            self.mechanism = m
+            self._out.append(int(StatusCode.MECHANISM_ACCEPTED))
+            out.append(
+                FingersOffered(
+                    slots,
+                    slots,
+                    True,
+                    f"haptic_pc offers the {m} mechanism: accepted ({slots} slots a frame)",
+                )
+            )
+            return
+        here = (
+            f"the {shown} mechanism"
+            if shown is not None
+            else f"{self.display_fingers or 'any number of'} finger(s)"
+        )
+        fix = (
+            f"vr-pc with --mechanism {m}"
+            if shown is None
+            else (f"vr-pc with --mechanism {m}, or haptic-pc with --mechanism {shown}")
+        )
+        self._refuse_for_mechanism(
+            slots,
+            f"haptic_pc offers the {m} mechanism; this display shows {here}: refused (start {fix})",
+            out,
+        )
+
     def _offer(self, code: StatusCode, out: list) -> None:
         if not self._offer_pending:
             self.stats.unexpected += 1  # an offer comes right after the coding only
             return
         self._offer_pending = False
+        if code in OFFER_MECHANISMS:
+            self._mechanism_offer(code, out)
+            return
         n = OFFER_FINGERS[code]
+        if self.display_mechanism is not None:
+            self._refuse_for_mechanism(
+                n,
+                f"haptic_pc offers {n} fingers; this display shows the "
+                f"{self.display_mechanism} mechanism: refused (start haptic-pc with "
+                f"--mechanism {self.display_mechanism}, or vr-pc with --fingers {n})",
+                out,
+            )
+            return
         shown = self.display_fingers
         if shown is None or shown == n:
             self._set_fingers(n)
@@ -911,7 +1064,7 @@ class DisplayConnection(_Connection):
             self._offer_pending = True  # the next byte may be the finger-count offer
             self._period_window = True  # ... and the next two the exchange period
             self._period_high = None
-        elif code in OFFER_FINGERS:
+        elif code in OFFER_FINGERS or code in OFFER_MECHANISMS:
             self._offer(code, out)
         elif int(code) in _PERIOD_HIGH_OF:
             if not self._period_window:
@@ -920,8 +1073,10 @@ class DisplayConnection(_Connection):
             self._period_high = _PERIOD_HIGH_OF[int(code)]
         elif int(code) in _PERIOD_LOW_OF:
             high, self._period_high = self._period_high, None
-            if not self._period_window or high is None or self._before_prev != int(
-                PERIOD_HIGH[high]
+            if (
+                not self._period_window
+                or high is None
+                or self._before_prev != int(PERIOD_HIGH[high])
             ):
                 st.unexpected += 1  # a second code without its first: ignored
                 return

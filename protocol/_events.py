@@ -153,6 +153,15 @@ class FingersRefused(LinkError):
 
 
 @dataclass(frozen=True, slots=True)
+class MechanismRefused(FingersRefused):
+    """haptic_pc's side: vr_pc refused the mechanism offered (the connection is in ERROR).
+
+    ``offered`` is the slot count offered, ``display_fingers`` 0 (the code names no count);
+    ``reason`` says what to start instead.
+    """
+
+
+@dataclass(frozen=True, slots=True)
 class ReportFrame:
     """vr_pc's side: a complete report frame, one beta per finger, to answer with a
     reply frame carrying the same ``seq``."""

@@ -32,7 +32,7 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
-from ._table import FRAME_SEQUENCE, MAX_FINGERS, Role, StatusCode
+from ._table import FRAME_SEQUENCE, MAX_FINGERS, MAX_SLOTS, Role, StatusCode
 
 __all__ = [
     "FRAME_TRANSITIONS",
@@ -144,7 +144,14 @@ class FrameAssembler:
     """
 
     def __init__(self, fingers: int, counters) -> None:
-        self.fingers = check_fingers("fingers", fingers)
+        # slots a frame holds: fingers (1..5), or two a joint for a mechanism (up to 6)
+        if (
+            isinstance(fingers, bool)
+            or not isinstance(fingers, int)
+            or not 1 <= fingers <= MAX_SLOTS
+        ):
+            raise ValueError(f"a frame holds 1..{MAX_SLOTS} slots, got {fingers!r}")
+        self.fingers = fingers
         self.phase = FramePhase.BETWEEN
         self.counters = counters
         self._after_loss = False

@@ -132,6 +132,18 @@ class StatusCode(enum.IntEnum):
     PERIOD_LOW_5 = 0xBB
     PERIOD_LOW_6 = 0xBC
     PERIOD_LOW_7 = 0xBD  # 189
+    #: A mechanism beyond one finger joint (see ``protocol._joints``): haptic_pc offers
+    #: its mechanism right after its coding, in place of a finger count; each joint then
+    #: takes two slots of every frame (position high and low digit up; upper and lower
+    #: stop down).
+    OFFER_MECHANISM_PRISMATIC = 0xC4  # 196
+    OFFER_MECHANISM_REVOLUTE = 0xC5  # 197
+    OFFER_MECHANISM_3P = 0xC6  # 198
+    OFFER_MECHANISM_RRR = 0xC7  # 199
+    #: vr_pc's answer to a mechanism offer (or its refusal of a finger offer, or of no
+    #: offer, when it shows a mechanism).
+    MECHANISM_ACCEPTED = 0xDE  # 222
+    MECHANISM_REFUSED = 0xDF  # 223
 
 
 class Direction(enum.Enum):
@@ -162,6 +174,7 @@ STATUS_DIRECTIONS: dict[StatusCode, frozenset[Direction]] = {
     StatusCode.SURFACE_SOFT: frozenset({Direction.COMMAND}),
     **{c: frozenset({Direction.REPORT}) for c in StatusCode if c.name.startswith("OFFER_")},
     **{c: frozenset({Direction.COMMAND}) for c in StatusCode if c.name.startswith("FINGERS_")},
+    **{c: frozenset({Direction.COMMAND}) for c in StatusCode if c.name.startswith("MECHANISM_")},
     **{code: _BOTH for code in StatusCode if code.name.startswith("FRAME_")},
     **{c: frozenset({Direction.REPORT}) for c in StatusCode if c.name.startswith("PERIOD_")},
 }
@@ -207,7 +220,11 @@ STATUS_ROLE: dict[StatusCode, Role] = {
     StatusCode.CODING_REFUSED: Role.LINK,
     StatusCode.SURFACE_RIGID: Role.ANNOUNCEMENT,
     StatusCode.SURFACE_SOFT: Role.ANNOUNCEMENT,
-    **{code: Role.LINK for code in StatusCode if code.name.startswith(("OFFER_", "FINGERS_"))},
+    **{
+        code: Role.LINK
+        for code in StatusCode
+        if code.name.startswith(("OFFER_", "FINGERS_", "MECHANISM_"))
+    },
     **{code: Role.FRAME for code in StatusCode if code.name.startswith("FRAME_")},
     **{code: Role.LINK for code in StatusCode if code.name.startswith("PERIOD_")},
 }
@@ -262,6 +279,15 @@ STATUS_MEANING: dict[StatusCode, str] = {
         for code in StatusCode
         if code.name[:-1] == "FRAME_" and code.name[-1].isdigit()
     },
+    **{
+        code: f"offers the {code.name[len('OFFER_MECHANISM_') :].lower()} mechanism "
+        "(framed, two slots a joint)"
+        for code in StatusCode
+        if code.name.startswith("OFFER_MECHANISM_")
+    },
+    StatusCode.MECHANISM_ACCEPTED: "accepts the offered mechanism",
+    StatusCode.MECHANISM_REFUSED: "refuses the offer: the display shows another mechanism "
+    "or fingers",
     StatusCode.FRAME_ANNOUNCE: "frame start: one announcement per finger",
     StatusCode.FRAME_END: "frame end (exactly N slots since the start)",
     **{
@@ -278,6 +304,15 @@ STATUS_MEANING: dict[StatusCode, str] = {
 
 #: Most fingers a framed exchange carries.
 MAX_FINGERS = 5
+#: Most slots a frame carries (a three-joint mechanism: two a joint).
+MAX_SLOTS = 6
+#: The mechanism each offer code carries, and the reverse.
+OFFER_MECHANISMS: dict[StatusCode, str] = {
+    code: code.name[len("OFFER_MECHANISM_") :].lower()
+    for code in StatusCode
+    if code.name.startswith("OFFER_MECHANISM_")
+}
+MECHANISM_CODES: dict[str, StatusCode] = {m: code for code, m in OFFER_MECHANISMS.items()}
 #: The finger count each offer code carries, and the reverse.
 OFFER_FINGERS: dict[StatusCode, int] = {
     code: int(code.name[-1]) for code in StatusCode if code.name.startswith("OFFER_FINGERS_")
