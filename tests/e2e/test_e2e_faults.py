@@ -235,10 +235,10 @@ def test_invalid_report_bytes_are_counted_and_get_no_reply(socat_pair, spawn, e2
     stats = tmp_path / "vr.json"
     vr = _start_vr(spawn, e2e, a, stats)
     invalid = [x for x in range(256) if isinstance(protocol.decode_report(x), protocol.Invalid)]
-    # 181 betas; 45 report-direction status codes: 11 for one finger, for several
-    # the 4 finger-count offers and the 10 frame codes (8 starts, announce, end), and
-    # the 20 exchange-period codes (12 first codes, 8 second codes)
-    assert len(invalid) == 256 - 181 - 45
+    # 181 betas; 49 report-direction status codes: 11 for one finger, for several
+    # the 4 finger-count offers and the 10 frame codes (8 starts, announce, end), the
+    # 20 exchange-period codes (12 first codes, 8 second codes) and the 4 mechanism offers
+    assert len(invalid) == 256 - 181 - 49
     link = open_link(b)
     try:
         _handshake(link)
@@ -260,8 +260,9 @@ def test_invalid_report_bytes_are_counted_and_get_no_reply(socat_pair, spawn, e2
             for x, y in zip(stream, stream[1:], strict=False)
             if x == StatusCode.HELLO and y in codings
         )
-        # ... and a finger-count offer right after those two is refused (one-finger vr-pc)
-        offers = {int(c) for c in protocol.OFFER_FINGERS}
+        # ... and a finger-count or mechanism offer right after those two is refused
+        # (a one-finger vr-pc)
+        offers = {int(c) for c in (*protocol.OFFER_FINGERS, *protocol.OFFER_MECHANISMS)}
         answered += sum(
             1
             for x, y, z in zip(stream, stream[1:], stream[2:], strict=False)
