@@ -54,6 +54,7 @@ from shared.link import LinkLost
 from .controllers import ControlMode
 from .core import CycleResult, HapticCore
 from .cycle_log import CycleLog
+from .hand import ChannelCheck
 from .progress import IntervalSummary
 
 __all__ = [
@@ -338,6 +339,10 @@ class RealTimeLoop:
         self.stop_requested = threading.Event()
         self.stop_reason = "stopped"
         self.timing = TimingRecorder()
+        # the one-finger channel's plausibility check (a hand checks each finger itself)
+        self._check = ChannelCheck(core.calibration) if hasattr(core, "calibration") else None
+        self._fault = ""
+        self._last_result: CycleResult | None = None
 
     def request_stop(self, reason: str = "stopped") -> None:
         self.stop_reason = reason
@@ -364,8 +369,29 @@ class RealTimeLoop:
         return self.overrides.apply(self.device.read(t_s))
 
     def _step(self, reading: SensorReading, received: list, heard: bool) -> CycleResult:
-        """The core's cycle, its command written to the device."""
-        res = self.core.cycle(reading, received, heard=heard)
+        """The core's cycle, its command written to the device.
+
+        The channel's plausibility check (:class:`haptic_pc.hand.ChannelCheck`, the
+        hand's per-finger check) runs first: a pot beyond its calibrated span (a broken
+        wire reads the rail, which the calibration would clamp to a plausible 0 or 180
+        deg) or a stuck drum encoder makes the core see NaN volts, so the finger goes
+        safe instead of being driven from a made-up angle. The log keeps the volts read.
+        """
+        check = self._check
+        why = (
+            check.fault(reading.t_s, reading.finger_pot_v, reading.drum_pot_v, self._last_result)
+            if check is not None
+            else ""
+        )
+        seen = reading
+        if why:
+            seen = replace(reading, finger_pot_v=math.nan, drum_pot_v=math.nan)
+        res = self.core.cycle(seen, received, heard=heard)
+        if bool(why) != bool(self._fault):
+            note = f"channel fault: {why}; the finger goes safe" if why else "channel fault cleared"
+            res = replace(res, events=(*res.events, note))
+        self._fault = why
+        self._last_result = res
         self.device.write(res.command)
         return res
 
