@@ -28,6 +28,10 @@ vr-pc when it speaks frames (``vr-pc --fingers``), otherwise
 ``shared.framed_peer``'s display role (frames answered, no contact model: the
 figures then describe the link, not a grasp), which the summary says in
 ``display``.
+
+``--mechanism prismatic|revolute|3p|rrr`` runs a multi-DOF device instead
+(:mod:`demo.mechanism`): the scene's rigid wall (or ``--scene``), the tip's
+figures in mm.
 """
 
 from __future__ import annotations
@@ -46,6 +50,7 @@ import time
 from pathlib import Path
 
 from demo.hand import finger_surfaces, finger_view, hand_operator_args, hand_summary
+from demo.mechanism import MechanismRunMixin, default_scene, format_mechanism_table
 from demo.readout import (
     CLEAR_LINE,
     LogFollower,
@@ -151,6 +156,22 @@ def build_parser() -> argparse.ArgumentParser:
         help="output base folder (relative to the current folder): each run gets a "
         "timestamped folder in it, and BASE/latest links to the newest",
     )
+    mech = p.add_argument_group("a multi-DOF device (instead of a finger)")
+    mech.add_argument(
+        "--mechanism",
+        choices=("prismatic", "revolute", "3p", "rrr"),
+        help="run this mechanism: haptic-pc and vr-pc --mechanism over the cable, two frame "
+        "slots a joint; the summary's tip figures are in mm",
+    )
+    mech.add_argument(
+        "--scene",
+        metavar="FILE",
+        help="--mechanism: the multi-DOF scene both programs read (a scenes/multidof_*.toml "
+        "file or its name; default: the mechanism's rigid wall, multidof_<M>_wall)",
+    )
+    mech.add_argument(
+        "--brake", action="store_true", help="--mechanism: DECAFF-A/-B with the brake"
+    )
     p.add_argument("--summary", type=Path, help="write the summary JSON here")
     p.add_argument("--quiet", action="store_true", help="no live readout")
     return p
@@ -171,7 +192,7 @@ def operator_params(args: argparse.Namespace) -> list[str]:
     ]
 
 
-class Run:
+class Run(MechanismRunMixin):
     """One controller's run: socat, vr-pc and haptic-pc, and their files."""
 
     def __init__(self, args: argparse.Namespace, controller: str, out: Path) -> None:
@@ -188,6 +209,7 @@ class Run:
         self.fingers = args.fingers
         self.surfaces = args.finger_surfaces
         self.display_kind = "vr-pc"
+        self.scene = getattr(args, "scene", None)  # --mechanism: the loaded scene
 
     def _spawn(self, cmd: list[str], name: str, stdout=subprocess.PIPE) -> subprocess.Popen:
         err = open(self.out / f"{name}_{self.controller}.log", "wb")  # noqa: SIM115
@@ -220,6 +242,16 @@ class Run:
         socat = self._spawn(["bash", str(SOCAT_PAIR), a, b], "socat")
         self._wait_line(socat, "PAIR ", "the socat pair")
         args = self.args
+        if args.mechanism:
+            window = args.display == "window" or (
+                args.display == "auto" and bool(os.environ.get("DISPLAY"))
+            )
+            vr_args, haptic_args = self.mechanism_commands(a, b, window)
+            self.vr = self._spawn([str(BIN / "vr-pc"), *vr_args], "vr_pc")
+            self.vr_ready = self._wait_line(self.vr, "READY", "vr-pc")
+            self.haptic = self._spawn([str(BIN / "haptic-pc"), *haptic_args], "haptic_pc")
+            self.haptic_ready = self._wait_line(self.haptic, "READY", "haptic-pc")
+            return
         coding = "decaff-b" if self.controller == "decaff-b" else "decaff-a"
         vr = [
             str(BIN / "vr-pc"),
@@ -358,6 +390,9 @@ class Run:
     def watch(self, quiet: bool) -> None:
         """Every row of the log as it grows: a line per press (off a terminal, only
         those), and on a terminal a live status line drawn over itself."""
+        if self.args.mechanism:
+            self.watch_mechanism(quiet)
+            return
         follower = LogFollower(self.log_path)
         trackers = [PressTracker(s) for s in self.surfaces]
         hand = self.fingers > 1
@@ -418,6 +453,8 @@ class Run:
             pass  # the framed display stand-in ends at haptic-pc's STOP
         self.vr.communicate(timeout=30)
         vr_stats = json.loads(self.vr_stats.read_text()) if self.vr_stats.exists() else {}
+        if self.args.mechanism:
+            return self.mechanism_summary(haptic_stats, vr_stats)
         # the surface is vr-pc's: add it to the run metadata haptic-pc wrote beside its log
         update_run_metadata(
             self.log_path,
@@ -748,6 +785,17 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"demo: {exc}", file=sys.stderr)
         return 2
+    if args.mechanism:
+        problem = check_mechanism_args(args)
+        if problem:
+            print(f"demo: {problem}", file=sys.stderr)
+            return 2
+        args.started_epoch_s = time.time()
+        args.run_dir = run_folder(args.out)
+        return run_mechanism(args)
+    if args.scene or args.brake:
+        print("demo: --scene and --brake are for --mechanism", file=sys.stderr)
+        return 2
     args.started_epoch_s = time.time()
     args.run_dir = run_folder(args.out)
     controllers = COMPARE if args.compare else (args.controller,)
@@ -795,6 +843,69 @@ def main(argv: list[str] | None = None) -> int:
     shots = [s["screenshot"] for s in summaries if s.get("screenshot")]
     if shots:
         print("vr_pc snapshots: " + ", ".join(shots))
+    doc = summaries[0] if len(summaries) == 1 else {"runs": summaries}
+    path = args.summary or args.run_dir / "summary.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(doc, indent=2) + "\n")
+    print(f"summary: {path}")
+    return 0
+
+
+def check_mechanism_args(args: argparse.Namespace) -> str:
+    """Why the --mechanism arguments cannot run ("" = they can); loads the scene into
+    ``args.scene`` and its path into ``args.scene_path``."""
+    from experiments.multidof_scene import load_multidof
+    from shared.scene_files import resolve_scene
+    from simulation.scene import SceneError
+
+    if args.fingers != 1 or args.surfaces or args.object:
+        return "--mechanism runs one mechanism: --fingers, --surfaces and --object are for hands"
+    if args.device != "simulated":
+        return "--mechanism needs --device simulated (the board drives one finger)"
+    if args.seconds == 0:
+        return "--mechanism needs --seconds > 0 (the scene's operator reaches and holds)"
+    if not (math.isfinite(args.exchange_hz) and 1.0 <= args.exchange_hz <= 1000.0):
+        return "--exchange-hz must be in 1..1000 Hz"
+    path = resolve_scene(args.scene or default_scene(args.mechanism))
+    try:
+        scene = load_multidof(path)
+    except (SceneError, OSError) as exc:
+        return f"--scene: {exc}"
+    if scene.mechanism != args.mechanism:
+        return f"--scene {path} is a {scene.mechanism} scene; --mechanism is {args.mechanism}"
+    args.scene, args.scene_path = scene, str(Path(path).resolve())
+    return ""
+
+
+def run_mechanism(args: argparse.Namespace) -> int:
+    """The --mechanism runs, the table and the summary JSON."""
+    controllers = COMPARE if args.compare else (args.controller,)
+    print(
+        f"{args.mechanism}: scene {args.scene.name} ({args.scene_path}), S "
+        f"{args.exchange_hz:g} Hz{', brake' if args.brake else ''}; output in {args.run_dir} "
+        f"({args.out / 'latest'})",
+        flush=True,
+    )
+    summaries = []
+    try:
+        for c in controllers:
+            summaries.append(run_one(args, c))
+    except DemoError as exc:
+        print(f"demo: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("\ndemo: interrupted", file=sys.stderr)
+        if not summaries:
+            return 130
+    print()
+    print(format_mechanism_table(summaries))
+    for s in summaries:
+        if s.get("plot"):
+            print(f"{s['controller']}: tip plot {s['plot']}")
+        if s.get("plot_note"):
+            print(f"{s['controller']}: {s['plot_note']}")
+        if s.get("safe_reason"):
+            print(f"{s['controller']}: haptic-pc went safe: {s['safe_reason']}")
     doc = summaries[0] if len(summaries) == 1 else {"runs": summaries}
     path = args.summary or args.run_dir / "summary.json"
     path.parent.mkdir(parents=True, exist_ok=True)
