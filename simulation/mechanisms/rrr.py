@@ -43,8 +43,8 @@ minus the hand's work plus the dissipated energy, the last two integrated
 alongside the motion -- closes to 1e-10 of the work exchanged (measured
 6e-12). At ``rtol = 1e-8`` the angles are off by 9e-9 rad. Contact switches
 with a 1e-12 rad hysteresis (see :data:`CONTACT_HYSTERESIS_RAD`). Cost:
-about 4 s of CPU per simulated second (a Python right-hand side, 20,000
-evaluations per second).
+about 0.26 s of CPU per simulated second in 1 ms steps (17,500 right-hand-side
+evaluations a second, in scalars; the matrix form took 4 s).
 """
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from kinematics.rrr import RRRArm, forward, jacobian
+from kinematics.rrr import RRRArm, forward
 
 __all__ = ["RRRArmDynamics", "RRRDynamicsParams"]
 
@@ -294,47 +294,105 @@ class RRRArmDynamics:
 
     # ------------------------------------------------------------ dynamics
     def _rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        """The state's rate: eq. 2.19 solved for q'' (plus the three work integrals).
+
+        Written out in scalars (the arm's M is block diagonal: beta1 and beta2
+        couple, the base turn has its own inertia), because this is the whole
+        cost of simulating the arm: numpy's small-array calls cost 5x the
+        arithmetic. :func:`mass_matrix` is the same M in matrix form, and a test
+        keeps the two equal."""
         self.n_rhs += 1
         p = self.params
-        q, qd = y[:3], y[3:6]
-        m, dm = mass_matrix(p, q)
-        mdot = dm[0] * qd[0] + dm[1] * qd[1] + dm[2] * qd[2]
-        h = mdot @ qd - 0.5 * np.array([qd @ dm[k] @ qd for k in range(3)])
-        qt = (float(q[0]), float(q[1]), float(q[2]))
-        j = np.array(jacobian(p.arm, qt))
-        tip = np.array(forward(p.arm, qt))
-        v = j @ qd
-        ph, vh = self._intent(t)
-        f_hand = p.hand_stiffness_n_per_m * (np.asarray(ph) - tip) + p.hand_damping_n_s_per_m * (
-            np.asarray(vh) - v
+        q0, q1, q2, v0, v1, v2 = (
+            float(y[0]),
+            float(y[1]),
+            float(y[2]),
+            float(y[3]),
+            float(y[4]),
+            float(y[5]),
         )
-        b = np.asarray(p.joint_damping_n_m_s_per_rad)
-        tau = j.T @ f_hand - b * qd + self.motor_torque
-        diss = float(b @ (qd * qd))
-        if self.contact.any():
-            pen = self._penetration(q)
-            pen_d = np.where(self.contact < 0, -qd, np.where(self.contact > 0, qd, 0.0))
-            f_stop = self.stop_k * pen + p.stop_damping_n_m_s_per_rad * pen_d
-            tau = tau + np.where(self.contact < 0, f_stop, np.where(self.contact > 0, -f_stop, 0.0))
-            diss += p.stop_damping_n_m_s_per_rad * float(pen_d @ pen_d)
+        r1, r2 = p.arm.upper_m, p.arm.fore_m
+        m1, m2, mt = p.upper_mass_kg, p.fore_mass_kg, p.tip_mass_kg
+        c1, s1, c2, s2 = math.cos(q0), math.sin(q0), math.cos(q1), math.sin(q1)
+        c3, s3 = math.cos(q2), math.sin(q2)
+        mu = (0.5 * m2 + mt) * r1 * r2
+        cd, sd = math.cos(q0 - q1), math.sin(q0 - q1)
+        rho2 = r1 * c1 + 0.5 * r2 * c2
+        rho = r1 * c1 + r2 * c2
+        a = m1 * r1 * r1 / 3.0 + (m2 + mt) * r1 * r1
+        d = m2 * r2 * r2 / 3.0 + mt * r2 * r2
+        b = mu * cd
+        e = (
+            p.base_inertia_kg_m2
+            + m1 * r1 * r1 * c1 * c1 / 3.0
+            + m2 * (rho2 * rho2 + r2 * r2 * c2 * c2 / 12.0)
+            + mt * rho * rho
+        )
+        de0 = (
+            -(2.0 / 3.0) * m1 * r1 * r1 * c1 * s1
+            - 2.0 * m2 * rho2 * r1 * s1
+            - (2.0 * mt * rho * r1 * s1)
+        )
+        de1 = -m2 * rho2 * r2 * s2 - m2 * r2 * r2 * c2 * s2 / 6.0 - 2.0 * mt * rho * r2 * s2
+        # velocity terms h = M' q' - (1/2) d(q'^T M q')/dq
+        w = mu * sd * (v1 - v0)
+        z = de0 * v0 + de1 * v1
+        musd = mu * sd
+        h0 = w * v1 - 0.5 * (-2.0 * musd * v0 * v1 + de0 * v2 * v2)
+        h1 = w * v0 - 0.5 * (2.0 * musd * v0 * v1 + de1 * v2 * v2)
+        h2 = z * v2
+        # the tip, its Jacobian (kinematics.rrr's) and the hand's force
+        tx, ty, tz = rho * c3, rho * s3, r1 * s1 + r2 * s2
+        j00, j01, j02 = -r1 * s1 * c3, -r2 * s2 * c3, -rho * s3
+        j10, j11, j12 = -r1 * s1 * s3, -r2 * s2 * s3, rho * c3
+        j20, j21 = r1 * c1, r2 * c2
+        vx = j00 * v0 + j01 * v1 + j02 * v2
+        vy = j10 * v0 + j11 * v1 + j12 * v2
+        vz = j20 * v0 + j21 * v1
+        ph, vh = self._intent(t)
+        k_h, b_h = p.hand_stiffness_n_per_m, p.hand_damping_n_s_per_m
+        fx = k_h * (ph[0] - tx) + b_h * (vh[0] - vx)
+        fy = k_h * (ph[1] - ty) + b_h * (vh[1] - vy)
+        fz = k_h * (ph[2] - tz) + b_h * (vh[2] - vz)
+        bd0, bd1, bd2 = p.joint_damping_n_m_s_per_rad
+        mot = self.motor_torque.tolist()
+        tau0 = j00 * fx + j10 * fy + j20 * fz - bd0 * v0 + mot[0]
+        tau1 = j01 * fx + j11 * fy + j21 * fz - bd1 * v1 + mot[1]
+        tau2 = j02 * fx + j12 * fy - bd2 * v2 + mot[2]
+        diss = bd0 * v0 * v0 + bd1 * v1 * v1 + bd2 * v2 * v2
+        contact = self.contact.tolist()
+        if contact[0] or contact[1] or contact[2]:
+            c_stop = p.stop_damping_n_m_s_per_rad
+            lower, upper, stop_k = self.lower.tolist(), self.upper.tolist(), self.stop_k.tolist()
+            taus = [tau0, tau1, tau2]
+            qs, vs = (q0, q1, q2), (v0, v1, v2)
+            for i in range(3):
+                ci = contact[i]
+                if ci < 0:
+                    pen, pen_d = lower[i] - qs[i], -vs[i]
+                    taus[i] += stop_k[i] * pen + c_stop * pen_d
+                elif ci > 0:
+                    pen, pen_d = qs[i] - upper[i], vs[i]
+                    taus[i] -= stop_k[i] * pen + c_stop * pen_d
+                else:
+                    continue
+                diss += c_stop * pen_d * pen_d
+            tau0, tau1, tau2 = taus
         if p.gravity_m_s2:
-            r1, r2 = p.arm.upper_m, p.arm.fore_m
-            m1, m2, mt = p.upper_mass_kg, p.fore_mass_kg, p.tip_mass_kg
             g = p.gravity_m_s2
-            tau = tau - np.array(
-                [
-                    g * r1 * math.cos(q[0]) * (m1 / 2 + m2 + mt),
-                    g * r2 * math.cos(q[1]) * (m2 / 2 + mt),
-                    0.0,
-                ]
-            )
-        qdd = np.linalg.solve(m, tau - h)
+            tau0 -= g * r1 * c1 * (m1 / 2 + m2 + mt)
+            tau1 -= g * r2 * c2 * (m2 / 2 + mt)
+        # M q'' = tau - h: the 2x2 block of beta1, beta2, and the base's own
+        rhs0, rhs1 = tau0 - h0, tau1 - h1
+        det = a * d - b * b
         out = np.empty(9)
-        out[:3] = qd
-        out[3:6] = qdd
-        out[6] = float(f_hand @ v)
+        out[0], out[1], out[2] = v0, v1, v2
+        out[3] = (d * rhs0 - b * rhs1) / det
+        out[4] = (a * rhs1 - b * rhs0) / det
+        out[5] = (tau2 - h2) / e
+        out[6] = fx * vx + fy * vy + fz * vz
         out[7] = diss
-        out[8] = float(self.motor_torque @ qd)
+        out[8] = mot[0] * v0 + mot[1] * v1 + mot[2] * v2
         return out
 
     def _events(self) -> list:
