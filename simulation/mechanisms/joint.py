@@ -51,7 +51,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..events import SwitchFn, find_first_event, make_switch
+from ..events import SwitchFn, SwitchShape, find_first_event, make_shape
 from ..linear import LinearMode, mass_spring_damper
 
 __all__ = ["BilateralJoint", "JointParams"]
@@ -179,6 +179,8 @@ class BilateralJoint:
         self.params = params
         self.max_step_s = max_step_s
         self._modes: dict[tuple[int, int], LinearMode] = {}
+        #: compiled switching-function shapes per (mode, tag, c): see _switch_fn.
+        self._shapes: dict[tuple, SwitchShape] = {}
         self.t_s = 0.0
         mid = -(params.lower_face + params.upper_face) / 2.0
         xc = x_link + mid if x_carrier is None else x_carrier
@@ -316,6 +318,16 @@ class BilateralJoint:
             self._modes[key] = mode
         return mode
 
+    def _switch_fn(self, tag: str, c: tuple, d: float, mode: LinearMode) -> SwitchFn:
+        """``c . s + d`` in ``mode``: the compiled shape (``c`` and its rate in the mode)
+        is kept per mode and ``c``, since only ``d`` moves with the target; compiling
+        it afresh at every refresh (each control cycle) was most of a joint's cost."""
+        key = (id(mode), tag, c)
+        shape = self._shapes.get(key)
+        if shape is None:
+            shape = self._shapes[key] = make_shape(tag, c, mode)
+        return SwitchFn(shape, float(d))
+
     def _refresh(self) -> None:
         p = self.params
         mode = self._mode()
@@ -333,27 +345,27 @@ class BilateralJoint:
         if self.contact < 0:  # spring about the lower face: its offset is an input
             f_link += p.contact_stiffness * p.lower_face
             f_carrier -= p.contact_stiffness * p.lower_face
-            fns.append(make_switch("loss", (1, 0, -1, 0), -p.lower_face, mode))
+            fns.append(self._switch_fn("loss", (1, 0, -1, 0), -p.lower_face, mode))
         elif self.contact > 0:
             f_link += p.contact_stiffness * p.upper_face
             f_carrier -= p.contact_stiffness * p.upper_face
-            fns.append(make_switch("loss", (-1, 0, 1, 0), p.upper_face, mode))
+            fns.append(self._switch_fn("loss", (-1, 0, 1, 0), p.upper_face, mode))
         else:
-            fns.append(make_switch("lower", (-1, 0, 1, 0), p.lower_face, mode))
-            fns.append(make_switch("upper", (1, 0, -1, 0), -p.upper_face, mode))
+            fns.append(self._switch_fn("lower", (-1, 0, 1, 0), p.lower_face, mode))
+            fns.append(self._switch_fn("upper", (1, 0, -1, 0), -p.upper_face, mode))
         if self.sigma == BRAKED:
             kb, cb, fh = p.brake_stiffness, p.brake_damping, p.brake_hold_force
             a = self.brake_anchor
             assert a is not None
-            fns.append(make_switch("slip", (0, 0, -kb, -cb), kb * a - fh, mode))
-            fns.append(make_switch("slip", (0, 0, kb, cb), -fh - kb * a, mode))
+            fns.append(self._switch_fn("slip", (0, 0, -kb, -cb), kb * a - fh, mode))
+            fns.append(self._switch_fn("slip", (0, 0, kb, cb), -fh - kb * a, mode))
         elif self.sigma == 0:
-            fns.append(make_switch("sat+", (0, 0, -ks, -bs), ks * g - fm, mode))
-            fns.append(make_switch("sat-", (0, 0, ks, bs), -fm - ks * g, mode))
+            fns.append(self._switch_fn("sat+", (0, 0, -ks, -bs), ks * g - fm, mode))
+            fns.append(self._switch_fn("sat-", (0, 0, ks, bs), -fm - ks * g, mode))
         elif self.sigma > 0:
-            fns.append(make_switch("unsat", (0, 0, ks, bs), fm - ks * g, mode))
+            fns.append(self._switch_fn("unsat", (0, 0, ks, bs), fm - ks * g, mode))
         else:
-            fns.append(make_switch("unsat", (0, 0, -ks, -bs), ks * g + fm, mode))
+            fns.append(self._switch_fn("unsat", (0, 0, -ks, -bs), ks * g + fm, mode))
         self._u = (f_link, f_carrier)
         self._fns = fns
 
