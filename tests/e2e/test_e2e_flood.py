@@ -28,6 +28,8 @@ FLOOD = str(Path(__file__).resolve().parent / "e2e_flood_peer.py")
 N = 1_000_000
 VALID_COMMANDS = {str(b) for b in range(256) if not isinstance(protocol.decode_command(b),
                                                                 protocol.Invalid)}  # fmt: skip
+#: the share of byte values invalid as commands (uniform random bytes hit it that often)
+INVALID_SHARE = 1 - len(VALID_COMMANDS) / 256
 
 
 def _haptic_under(socat_pair, spawn, e2e, tmp_path, name: str, *flood: str):
@@ -57,7 +59,8 @@ def test_haptic_pc_under_a_million_random_bytes(socat_pair, spawn, e2e, tmp_path
         assert stats["reason"] == "the display machine sent STOP" and stats["exit_code"] == 0
         assert sent["sent"] == N
         # every invalid byte counted; the bound deferred bytes, it never dropped any
-        assert stats["invalid_bytes"] == sent["invalid"] > 0.3 * N
+        assert stats["invalid_bytes"] == sent["invalid"]
+        assert abs(sent["invalid"] / N - INVALID_SHARE) < 0.005  # binomial sd: 0.0005
         assert stats["link"]["deferred_bytes"] > 0 and stats["link"]["stop_runs"] == 1
         # only valid commands ever reach the controller
         assert set(rows.cols["cmd_byte"]) - {""} <= VALID_COMMANDS
