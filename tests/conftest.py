@@ -37,6 +37,25 @@ from hypothesis import HealthCheck, settings
 REPO = Path(__file__).resolve().parent.parent
 PYTHON = sys.executable
 
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption(
+        "--soak",
+        action="store_true",
+        help="also run the soak tests (a bounded 60 s run of the whole system): a benchmark's "
+        "length, so ./run test skips them; ./run bench e2e_soak runs them",
+    )
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    if config.getoption("--soak"):
+        return
+    skip = pytest.mark.skip(reason="a soak: ./run bench e2e_soak (or pytest --soak) runs it")
+    for item in items:
+        if "soak" in item.keywords:
+            item.add_marker(skip)
+
+
 settings.register_profile(
     "ci", derandomize=True, deadline=None, suppress_health_check=[HealthCheck.too_slow]
 )
