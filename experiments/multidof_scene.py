@@ -45,15 +45,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from kinematics.mechanisms import (
-    MechanismGeometry,
-    PrismaticGeometry,
-    RevoluteGeometry,
-    RRRGeometry,
-    ThreePGeometry,
-)
-from kinematics.rrr import RRRArm
-from kinematics.zones import Box, Plane, Shape
+from kinematics import scene_shapes
+from kinematics.mechanisms import MechanismGeometry
+from kinematics.scene_shapes import ANGULAR, CONTROL_KEYS, MECHANISMS, ShapeError
+from kinematics.zones import Shape
 from shared.ranges import Range
 from simulation.mechanisms.bilateral import LEVER_M
 from simulation.mechanisms.plants import PrismaticPlant, RevolutePlant, RRRPlant, ThreePPlant
@@ -69,11 +64,7 @@ from .multidof_loop import CONTROLLERS, DEFAULT_WIRE_DELAY_S, LoopConfig, run_lo
 
 __all__ = ["MECHANISMS", "MultidofScene", "is_multidof", "load_multidof", "parse_multidof"]
 
-MECHANISMS = ("prismatic", "revolute", "3p", "rrr")
-ANGULAR = ("revolute", "rrr")
-N_JOINTS = {"prismatic": 1, "revolute": 1, "3p": 3, "rrr": 3}
-
-_POS = Range(-1000.0, 1000.0, "mm")
+_POS = scene_shapes.POSITION_RANGE
 _RATE = Range(0.0, 1e4, "Hz", lo_open=True)
 SCENE_KEYS: dict[str, Any] = {
     "name": str,
@@ -97,13 +88,6 @@ JOINT_KEYS = {
     "alpha_max": Range(0.0, 1000.0, "", lo_open=True),
     "trailing_margin": Range(0.0, 1000.0, ""),
     "brake_epsilon": Range(0.0, 1000.0, "", lo_open=True),
-}
-CONTROL_KEYS: dict[str, Any] = {
-    "zone_mm": Range(0.0, 1000.0, "mm", lo_open=True),
-    "zone_kind": ("cube", "sphere"),
-    "wall_stiffness_n_per_m": Range(0.0, 1e8, "N/m"),
-    "wall_damping_n_s_per_m": Range(0.0, 1e6, "N s/m"),
-    "motor_force_max": Range(0.0, 1e4, "N or N m", lo_open=True),
 }
 #: defaults per mechanism (joint units at the edge: mm or deg)
 DEFAULTS = {
@@ -132,6 +116,14 @@ def _vec(where: str, value: Any, n: int, rng: Range) -> tuple[float, ...]:
     if not isinstance(value, list) or len(value) != n:
         raise _expect(where, value, f"a list of {n} numbers")
     return tuple(_check(f"{where}[{i}]", v, rng) for i, v in enumerate(value))
+
+
+def _shapes_call(fn: Any, *args: Any) -> Any:
+    """A :mod:`kinematics.scene_shapes` reader, its one-line error as a :class:`SceneError`."""
+    try:
+        return fn(*args)
+    except ShapeError as exc:
+        raise SceneError(str(exc)) from None
 
 
 def _table(raw: Mapping[str, Any], name: str, known: Mapping[str, Any] | None) -> Mapping:
@@ -192,39 +184,7 @@ class MultidofScene:
 
 
 def _geometry(mechanism: str) -> MechanismGeometry:
-    return {
-        "prismatic": PrismaticGeometry(),
-        "revolute": RevoluteGeometry(LEVER_M),
-        "3p": ThreePGeometry(),
-        "rrr": RRRGeometry(RRRArm()),
-    }[mechanism]
-
-
-def _shape(where: str, t: Any, origin: tuple[float, float, float]) -> Shape:
-    if not isinstance(t, Mapping):
-        raise _expect(where, t, "a table")
-    kind = t.get("kind")
-    keys = {"plane": ("kind", "point_mm", "normal"), "box": ("kind", "center_mm", "half_mm")}
-    if kind not in keys:
-        raise _expect(f"{where}.kind", kind, "one of 'plane', 'box'")
-    for key in t:
-        if key not in keys[kind]:
-            raise SceneError(f"{where}.{key}: unknown key; known: {', '.join(keys[kind])}")
-    for key in keys[kind]:
-        if key not in t:
-            raise SceneError(f"{where}.{key}: missing key; a {kind} states it")
-    if kind == "plane":
-        p = _vec(f"{where}.point_mm", t["point_mm"], 3, _POS)
-        n = _vec(f"{where}.normal", t["normal"], 3, Range(-1e6, 1e6))
-        if math.sqrt(sum(c * c for c in n)) < 1e-9:
-            raise _expect(f"{where}.normal", t["normal"], "a non-zero vector")
-        return Plane(tuple(origin[i] + 1e-3 * p[i] for i in range(3)), n)  # type: ignore[arg-type]
-    c = _vec(f"{where}.center_mm", t["center_mm"], 3, _POS)
-    h = _vec(f"{where}.half_mm", t["half_mm"], 3, Range(0.0, 1000.0, "mm", lo_open=True))
-    return Box(
-        tuple(origin[i] + 1e-3 * c[i] for i in range(3)),  # type: ignore[arg-type]
-        tuple(1e-3 * v for v in h),  # type: ignore[arg-type]
-    )
+    return scene_shapes.geometry(mechanism)
 
 
 def parse_multidof(raw: Mapping[str, Any], source: str = "scene") -> MultidofScene:
@@ -246,15 +206,8 @@ def _parse(raw: Mapping[str, Any]) -> MultidofScene:
     vals = {k: _check(f"scene.{k}", v, SCENE_KEYS[k]) for k, v in sc.items()}
     mech = vals["mechanism"]
     angular = mech in ANGULAR
-    n = N_JOINTS[mech]
     unit = "deg" if angular else "mm"
-    start = _table(raw, "start", (f"q_{unit}",))
-    if f"q_{unit}" not in start:
-        other = "q_mm" if angular else "q_deg"
-        hint = f" ({other} is for the other mechanisms)" if other in raw.get("start", {}) else ""
-        raise SceneError(f"start.q_{unit}: missing key; a {mech} scene states it{hint}")
-    q_edge = _vec(f"start.q_{unit}", start[f"q_{unit}"], n, Range(-1000.0, 1000.0, unit))
-    q0 = tuple(math.radians(v) if angular else 1e-3 * v for v in q_edge)
+    q0 = _shapes_call(scene_shapes.parse_start, raw, mech)
     op = _table(raw, "operator", OPERATOR_KEYS)
     for key in OPERATOR_KEYS:
         if key not in op:
@@ -278,16 +231,8 @@ def _parse(raw: Mapping[str, Any]) -> MultidofScene:
             f"control.alpha_star_{unit} = {ctl['alpha_star']!r}: expected below "
             f"alpha_max_{unit} ({ctl['alpha_max']!r})"
         )
-    shapes_raw = raw.get("shape")
-    if shapes_raw is None or shapes_raw == []:
-        raise SceneError("[[shape]]: missing; a multi-DOF scene states at least one shape")
-    if not isinstance(shapes_raw, list):
-        raise _expect("shape", shapes_raw, "[[shape]] tables")
-    geom = _geometry(mech)
-    origin = geom.tip(q0)
-    shapes = tuple(_shape(f"shape[{i}]", t, origin) for i, t in enumerate(shapes_raw))
-    if min(s.signed_distance_m(origin) for s in shapes) <= 0.0:
-        raise SceneError("[[shape]]: the start tip is inside a shape; start it in free space")
+    origin = _geometry(mech).tip(q0)
+    shapes = _shapes_call(scene_shapes.parse_shapes, raw, origin)
     try:
         loop = LoopConfig(
             controller=vals["controller"],
