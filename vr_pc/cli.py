@@ -57,6 +57,14 @@ from .grasp import DEFAULT_CENTRE_MM, HAND, finger_frame_circle, parse_object
 from .hand_flags import HandPlan, resolve_hand
 from .hand_model import HandModel
 from .hand_scene import HandFinger, HandFrame, HandLayout, build_hand_frame
+from .mechanism_config import (
+    MECHANISMS,
+    MechanismConfig,
+    MechanismSceneError,
+    default_scene_name,
+    is_mechanism_scene,
+    load_mechanism_scene,
+)
 from .menu import (
     MenuAborted,
     SceneFileError,
@@ -143,7 +151,9 @@ def build_parser() -> argparse.ArgumentParser:
             "  vr-pc --port /dev/ttyUSB0 --surface 60 --stiffness 7142 --damping 650\n"
             "  vr-pc --port /dev/pts/5 --menu\n"
             "  vr-pc --port /dev/pts/5 --headless --screenshot out/vr.png --screenshot-every 2\n"
-            "  xvfb-run -a -s '-screen 0 1024x768x24' vr-pc --port /dev/pts/5\n\n"
+            "  xvfb-run -a -s '-screen 0 1024x768x24' vr-pc --port /dev/pts/5\n"
+            "  vr-pc --port /dev/pts/5 --mechanism rrr --scene multidof_rrr_box --headless \\\n"
+            "      --screenshot out/rrr.png --screenshot-every 1 --log rrr.csv\n\n"
             "every numeric flag states its range; nan, inf or a value outside it exits 2\n"
             "with one line naming the flag (a bad scene file names the file and key).\n\n"
             f"{app.exit_code_help()}"
@@ -207,7 +217,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--scene",
         metavar="FILE",
         help="TOML scene file ([surface], [contact]), or a bundled scene's name "
-        "(e.g. factorial_Khi_Bhi_S29)",
+        "(e.g. factorial_Khi_Bhi_S29); a multi-DOF scene (scenes/multidof_*.toml, its "
+        "[scene] names a mechanism) runs the mechanism display",
     )
     g.add_argument("--menu", action="store_true", help="ask for the values in a text menu first")
 
@@ -237,6 +248,20 @@ def build_parser() -> argparse.ArgumentParser:
         f"the finger plane (default {DEFAULT_CENTRE_MM[0]:g},{DEFAULT_CENTRE_MM[1]:g}); each "
         "finger's surface is where it first touches it; without --fingers the hand follows "
         "haptic_pc's count",
+    )
+
+    g = p.add_argument_group(
+        "mechanism (a multi-DOF device in place of the finger)",
+        "haptic_pc offers its mechanism in the handshake (haptic-pc --mechanism M); vr-pc\n"
+        "accepts the one it shows and answers each report frame of joint positions with a\n"
+        "reply frame: per joint its upper and lower stop's gap, zone or force code",
+    )
+    g.add_argument(
+        "--mechanism",
+        choices=MECHANISMS,
+        help="show the mechanism among the 3-D surfaces of --scene (default: the bundled "
+        "scene multidof_M_wall); --stiffness and --damping override the scene's "
+        "traditional surface; the finger's surface flags do not apply",
     )
 
     g = p.add_argument_group("display")
@@ -353,6 +378,61 @@ def main(argv: Sequence[str] | None = None) -> int:
     return app.run_program(build_parser(), argv, "vr_pc", _start)
 
 
+#: Flags of the finger's surface and contact model, which a mechanism display refuses.
+FINGER_ONLY_FLAGS = (
+    ("surface", "--surface"),
+    ("surfaces", "--surfaces"),
+    ("object", "--object"),
+    ("menu", "--menu"),
+    ("f_max", "--f-max"),
+    ("fingertip_length", "--fingertip-length"),
+    ("alpha_max", "--alpha-max"),
+    ("zone_depth", "--zone-depth"),
+    ("zone", "--zone"),
+)
+
+
+def resolve_mechanism(args: argparse.Namespace) -> MechanismConfig | None:
+    """The mechanism scene the flags ask for, or None (the finger or the hand).
+
+    ``--mechanism M`` (its scene: ``--scene``, else ``multidof_M_wall``), or a
+    ``--scene`` that is a multi-DOF scene. Raises ValueError (one line) for a
+    finger flag given with a mechanism, a scene of another mechanism, or a bad scene.
+    """
+    scene = None if args.scene is None else resolve_scene(args.scene)
+    multidof = scene is not None and is_mechanism_scene(scene)
+    if args.mechanism is None and not multidof:
+        return None
+    mech_flag = "--mechanism" if args.mechanism is not None else f"--scene {args.scene}"
+    if args.fingers is not None and args.fingers != 1:
+        raise ValueError(f"--fingers {args.fingers} does not go with {mech_flag}: a mechanism "
+                         "display shows one device (drop --fingers)")  # fmt: skip
+    for dest, flag in FINGER_ONLY_FLAGS:
+        value = getattr(args, dest)
+        if value is not None and value is not False:
+            raise ValueError(f"{flag} is the finger's and does not go with {mech_flag} "
+                             "(the mechanism's surfaces come from its scene)")  # fmt: skip
+    if scene is None:
+        scene = resolve_scene(default_scene_name(args.mechanism))
+    elif not multidof:
+        raise ValueError(
+            f"--scene {args.scene}: not a multi-DOF scene (its [scene] names no "
+            f"mechanism), so it cannot go with --mechanism {args.mechanism}"
+        )
+    config = load_mechanism_scene(scene)
+    if args.mechanism is not None and config.mechanism != args.mechanism:
+        raise ValueError(
+            f"--mechanism {args.mechanism} but the scene {scene} is for the "
+            f"{config.mechanism} mechanism (drop one, or make them agree)"
+        )
+    over = {}
+    if args.stiffness is not None:
+        over["stiffness_n_per_m"] = args.stiffness
+    if args.damping is not None:
+        over["damping_n_s_per_m"] = args.damping
+    return dataclasses.replace(config, **over) if over else config
+
+
 def _start(args: argparse.Namespace, _log: logging.Logger, signals: app.StopSignals) -> int:
     """Settings (defaults, scene, flags, menu), then the run."""
     if args.no_window and args.screenshot:
@@ -361,6 +441,17 @@ def _start(args: argparse.Namespace, _log: logging.Logger, signals: app.StopSign
     if args.screenshot_every and not args.screenshot:
         log.error("--screenshot-every needs --screenshot PATH")
         return app.ExitCode.CONFIG
+    try:
+        mechanism = resolve_mechanism(args)
+    except (ValueError, MechanismSceneError) as exc:
+        log.error("%s", exc)
+        return app.ExitCode.CONFIG
+    if mechanism is not None:
+        from .mechanism_live import describe, run_mechanism
+
+        for line in describe(mechanism):
+            log.info("%s", line)
+        return run_mechanism(args, mechanism, signals)
     try:
         settings = resolve_settings(args)
         plan = resolve_hand_plan(args, settings)

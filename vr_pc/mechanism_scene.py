@@ -166,6 +166,11 @@ class MechanismFrame:
     view_hi_m: Vec3
     zone: Zone | None = None
     codes: tuple[int | None, ...] = ()
+    #: per joint, what its (upper, lower) stops were sent (the live view), in place of
+    #: ``codes``; empty: none
+    stop_codes: tuple[tuple[str, str], ...] = ()
+    #: extra HUD lines below the standard ones (the live view's link state)
+    status_lines: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not self.chain_m:
@@ -185,6 +190,11 @@ class MechanismFrame:
         object.__setattr__(self, "surfaces", tuple(self.surfaces))
         object.__setattr__(self, "joints", tuple(self.joints))
         object.__setattr__(self, "codes", tuple(self.codes))
+        object.__setattr__(self, "stop_codes", tuple(tuple(c) for c in self.stop_codes))
+        object.__setattr__(self, "status_lines", tuple(str(t) for t in self.status_lines))
+        if self.stop_codes and len(self.stop_codes) != len(self.joints):
+            raise ValueError(f"MechanismFrame.stop_codes: one pair per joint ({len(self.joints)}), "
+                             f"got {len(self.stop_codes)}")  # fmt: skip
         for s in self.surfaces:
             if not isinstance(s, zones.Plane | zones.Box):
                 raise ValueError(f"MechanismFrame.surfaces: not a Plane or Box: {s!r}")
@@ -236,18 +246,20 @@ def nearest_surface(frame: MechanismFrame) -> tuple[int, float] | None:
 
 @dataclass(frozen=True, slots=True)
 class ViewLayout:
-    """Where the two panels and the HUD go in a ``width`` x ``height`` window (px, y up)."""
+    """Where the two panels and the HUD go in a ``width`` x ``height`` window (px, y up);
+    the HUD has room for ``hud_lines`` lines of text."""
 
     width: int = 1000
     height: int = 660
+    hud_lines: int = 4
 
     @property
     def hud_rect(self) -> tuple[float, float, float, float]:
-        return (10.0, 10.0, self.width - 20.0, 118.0)
+        return (10.0, 10.0, self.width - 20.0, 14.0 + 26.0 * self.hud_lines)
 
     def panel_rects(self) -> tuple[tuple[float, float, float, float], ...]:
         """(top view, side view) panels: room on the left and below for tick labels."""
-        y0 = 128.0 + 46.0
+        y0 = 10.0 + self.hud_rect[3] + 46.0
         h = self.height - y0 - 30.0
         w = (self.width - 2 * 62.0 - 20.0) / 2
         side = min(w, h)
@@ -603,6 +615,10 @@ def hud_lines(frame: MechanismFrame, hit: bool) -> list[tuple[str, Color]]:
                       f"{_mm(near[1])} mm", TEXT))  # fmt: skip
     parts = []
     for i, j in enumerate(frame.joints):
+        if frame.stop_codes:
+            upper, lower = frame.stop_codes[i]
+            parts.append(f"{j.label()} [A {upper}, B {lower}]")
+            continue
         code = frame.codes[i] if frame.codes else None
         parts.append(f"{j.label()} [code {'-' if code is None else code}]")
     lines.append(("joints: " + "   ".join(parts), TEXT))
@@ -619,6 +635,7 @@ def hud_lines(frame: MechanismFrame, hit: bool) -> list[tuple[str, Color]]:
         lines.append((f"DECAFF-B zone: sphere r = {_mm(z.radius_m)} mm: {state}", colour))
     else:
         lines.append(("zone: none", DIM))
+    lines += [(text, TEXT) for text in frame.status_lines]
     return lines
 
 
