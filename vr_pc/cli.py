@@ -64,6 +64,7 @@ from .mechanism_config import (
     default_scene_name,
     is_mechanism_scene,
     load_mechanism_scene,
+    read_table,
 )
 from .menu import (
     MenuAborted,
@@ -109,6 +110,8 @@ FLAG_RANGES = FlagRanges({
 })
 #: Window size limits, pixels.
 SIZE_MIN = (320, 240)
+#: The finger's and the hand's window without --size, pixels.
+DEFAULT_SIZE = (900, 600)
 SIZE_MAX = (8192, 8192)
 
 
@@ -291,9 +294,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument(
         "--size",
         type=_size,
-        default=(900, 600),
         metavar="WxH",
-        help=f"window size (default 900x600; {SIZE_MIN[0]}x{SIZE_MIN[1]} to "
+        help=f"window size (default 900x600, with --mechanism 1000x660; "
+        f"{SIZE_MIN[0]}x{SIZE_MIN[1]} to "
         f"{SIZE_MAX[0]}x{SIZE_MAX[1]} pixels)",
     )
 
@@ -415,6 +418,9 @@ def resolve_mechanism(args: argparse.Namespace) -> MechanismConfig | None:
     if scene is None:
         scene = resolve_scene(default_scene_name(args.mechanism))
     elif not multidof:
+        if not os.path.isfile(scene):
+            raise ValueError(f"--scene {args.scene}: no such file (nor a bundled scene)")
+        read_table(scene)  # a file that is no TOML says so
         raise ValueError(
             f"--scene {args.scene}: not a multi-DOF scene (its [scene] names no "
             f"mechanism), so it cannot go with --mechanism {args.mechanism}"
@@ -447,11 +453,15 @@ def _start(args: argparse.Namespace, _log: logging.Logger, signals: app.StopSign
         log.error("%s", exc)
         return app.ExitCode.CONFIG
     if mechanism is not None:
+        from .mechanism_live import DEFAULT_SIZE as MECHANISM_SIZE
         from .mechanism_live import describe, run_mechanism
+
+        args.size = args.size or MECHANISM_SIZE
 
         for line in describe(mechanism):
             log.info("%s", line)
         return run_mechanism(args, mechanism, signals)
+    args.size = args.size or DEFAULT_SIZE
     try:
         settings = resolve_settings(args)
         plan = resolve_hand_plan(args, settings)

@@ -51,6 +51,7 @@ __all__ = [
     "is_mechanism_scene",
     "load_mechanism_scene",
     "parse_mechanism_scene",
+    "read_table",
 ]
 
 CONTROLLERS = ("decaff-a", "decaff-b", "traditional")
@@ -119,7 +120,8 @@ def default_scene_name(mechanism: str) -> str:
     return f"multidof_{mechanism}_wall"
 
 
-def _read(path: str | Path) -> dict:
+def read_table(path: str | Path) -> dict:
+    """The file's raw TOML table, or a one-line :class:`MechanismSceneError` saying why not."""
     try:
         text = Path(path).read_text(encoding="utf-8")
     except OSError as exc:
@@ -135,7 +137,7 @@ def _read(path: str | Path) -> dict:
 def is_mechanism_scene(path: str | Path) -> bool:
     """True when the file reads as TOML and its ``[scene]`` names a ``mechanism``."""
     try:
-        raw = _read(path)
+        raw = read_table(path)
     except MechanismSceneError:
         return False
     sc = raw.get("scene")
@@ -200,4 +202,4 @@ def parse_mechanism_scene(raw: Mapping[str, Any], source: str = "scene") -> Mech
 
 def load_mechanism_scene(path: str | Path) -> MechanismConfig:
     """The display's part of the scene file ``path``; one-line :class:`MechanismSceneError`."""
-    return parse_mechanism_scene(_read(path), str(path))
+    return parse_mechanism_scene(read_table(path), str(path))

@@ -40,10 +40,19 @@ from .mechanism_link import MechanismLink, MechanismStatus
 from .mechanism_log import MechanismLog, MechanismLogError
 from .mechanism_responder import MechanismResponder, describe_command
 
-__all__ = ["LIVE_LAYOUT_LINES", "describe", "live_frame", "run_mechanism", "view_box"]
+__all__ = [
+    "DEFAULT_SIZE",
+    "LIVE_LAYOUT_LINES",
+    "describe",
+    "live_frame",
+    "run_mechanism",
+    "view_box",
+]
 
 log = logging.getLogger("vr_pc")
 
+#: The window without --size, pixels (the mechanism view's own layout).
+DEFAULT_SIZE = (ms.ViewLayout().width, ms.ViewLayout().height)
 #: The live HUD: the four standard lines, then the link state and the exchange figures.
 LIVE_LAYOUT_LINES = 6
 #: The interpreter's thread switch interval while the display runs, s (as vr_pc.cli's:

@@ -108,12 +108,12 @@ class MechanismReply:
 
 
 def describe_command(cmd: Command) -> str:
-    """A reply for a person: ``gap 12``, ``F 100%``, ``zone occ``, ``zone empty``."""
+    """A reply for a person, short: ``12`` (gap steps), ``F100%``, ``occ``, ``empty`` (zone)."""
     if isinstance(cmd, PreContact):
-        return f"gap {cmd.alpha_deg}"
+        return str(cmd.alpha_deg)
     if isinstance(cmd, Force):
-        return f"F {cmd.percent}%"
-    return "zone occ" if cmd.code is StatusCode.ZONE_OCCUPIED else "zone empty"
+        return f"F{cmd.percent}%"
+    return "occ" if cmd.code is StatusCode.ZONE_OCCUPIED else "empty"
 
 
 class MechanismResponder:

@@ -7,7 +7,8 @@ mechanism answer, then sends ``--frames`` report frames of joint positions
 walking from ``--from`` to ``--to`` (mm for prismatic joints, deg for revolute
 ones; ``--hold`` more frames at the end), one at a time: each is written
 (whole, or ``--trickle``: one byte per write), and its reply frame awaited
-(paired by the connection) before the next. Each reply is one JSON line in
+(paired by the connection) before the next, for at most ``--reply-timeout``
+seconds (then the frame counts as missing and the next one goes out). Each reply is one JSON line in
 ``--replies``: the frame's index, the positions sent (SI), the reply's bytes.
 
 It prints one JSON line at the end: what was agreed (or the refusal), frames
@@ -52,6 +53,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--trickle", action="store_true", help="one byte per write")
     p.add_argument("--replies")
     p.add_argument("--timeout", type=float, default=20.0)
+    p.add_argument(
+        "--reply-timeout", type=float, default=2.0, help="s to wait for each reply, then go on"
+    )
     a = p.parse_args(argv)
     mech = a.mechanism
     q0, q1 = _values(a.start, mech), _values(a.end, mech)
@@ -80,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
         link.close()
         return 3
     out = open(a.replies, "w") if a.replies else None  # noqa: SIM115
-    sent = paired = 0
+    sent = paired = missing = 0
     n = a.frames + a.hold
     for k in range(n):
         f = min(1.0, k / max(1, a.frames - 1))
@@ -94,12 +98,16 @@ def main(argv: list[str] | None = None) -> int:
             link.send_bytes(data)
         sent += 1
         got = None
-        while got is None and time.monotonic() < deadline:
-            for ev in ep.poll(0.05):
+        wait_until = min(deadline, time.monotonic() + a.reply_timeout)
+        while got is None and time.monotonic() < wait_until:
+            for ev in ep.poll(0.01):
                 if isinstance(ev, FrameReply):
                     got = ev
         if got is None:
-            break
+            missing += 1
+            if time.monotonic() >= deadline:
+                break
+            continue
         paired += 1
         if out is not None:
             codes = [protocol.encode_command(c) for c in got.commands]
@@ -113,6 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     summary.update(
         frames=sent,
         replies=paired,
+        missing=missing,
         stale=st.stale_replies,
         unpaired=st.unpaired_replies,
         invalid=st.invalid,
