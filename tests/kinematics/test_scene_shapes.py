@@ -10,11 +10,15 @@ from pathlib import Path
 
 import pytest
 
-from experiments.multidof_scene import load_multidof
 from kinematics import scene_shapes as ss
 from kinematics.zones import Box, Plane
 from simulation.mechanisms.bilateral import LEVER_M
 from simulation.scene import read_scene_table
+
+try:  # the multi-DOF scene loader's home once the device side's branch (m15d) is merged
+    from simulation.mechanisms.scene import load_multidof
+except ImportError:
+    from experiments.multidof_scene import load_multidof
 
 REPO = Path(__file__).resolve().parents[2]
 SCENES = sorted((REPO / "scenes").glob("multidof_*.toml"))

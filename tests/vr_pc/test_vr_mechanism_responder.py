@@ -13,7 +13,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import protocol
-from experiments.multidof_scene import load_multidof
 from kinematics.joint_precontact import analog_precontact, traditional_depths, zone_flags
 from kinematics.rrr import RRRArm, forward, geometric_ik
 from kinematics.zones import Box, Plane
@@ -25,6 +24,11 @@ from vr_pc.mechanism_config import (
     parse_mechanism_scene,
 )
 from vr_pc.mechanism_responder import MechanismResponder, describe_command
+
+try:  # the multi-DOF scene loader's home once the device side's branch (m15d) is merged
+    from simulation.mechanisms.scene import load_multidof
+except ImportError:
+    from experiments.multidof_scene import load_multidof
 
 REPO = Path(__file__).resolve().parents[2]
 SCENES = sorted((REPO / "scenes").glob("multidof_*.toml"))
