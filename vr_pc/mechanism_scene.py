@@ -617,11 +617,12 @@ def hud_lines(frame: MechanismFrame, hit: bool) -> list[tuple[str, Color]]:
     for i, j in enumerate(frame.joints):
         if frame.stop_codes:
             upper, lower = frame.stop_codes[i]
-            parts.append(f"{j.label()} [A {upper}, B {lower}]")
+            parts.append(f"{j.label()} [{upper}|{lower}]")
             continue
         code = frame.codes[i] if frame.codes else None
         parts.append(f"{j.label()} [code {'-' if code is None else code}]")
-    lines.append(("joints: " + "   ".join(parts), TEXT))
+    head = "joints [A|B]: " if frame.stop_codes else "joints: "
+    lines.append((head + "   ".join(parts), TEXT))
     d = frame.precontact_m
     length = math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
     lines.append((f"pre-contact (dx, dy, dz) = {_vec_mm(d)}, |d| = {_mm(length)} mm", ARROW))
