@@ -69,7 +69,7 @@ def _vr(spawn, vrkit, port, *flags, name="vr"):
 def _peer(spawn, port, mech, start, end, *flags, name="peer", frames=30):
     return spawn(
         [sys.executable, PEER, "--port", port, "--mechanism", mech, "--from", start, "--to",
-         end, "--frames", str(frames), "--timeout", "30", *flags],
+         end, "--frames", str(frames), "--timeout", "30", "--reply-timeout", "2", *flags],
         name=name,
     )  # fmt: skip
 

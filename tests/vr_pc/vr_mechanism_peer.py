@@ -54,7 +54,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--replies")
     p.add_argument("--timeout", type=float, default=20.0)
     p.add_argument(
-        "--reply-timeout", type=float, default=2.0, help="s to wait for each reply, then go on"
+        "--reply-timeout",
+        type=float,
+        default=0.2,
+        help="s to wait for each reply, then go on (below haptic_pc's 0.25 s watchdog: "
+        "there the first reply after a longer silence is stale)",
     )
     a = p.parse_args(argv)
     mech = a.mechanism
