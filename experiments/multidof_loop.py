@@ -10,7 +10,8 @@ and the reply is applied from the first control cycle at or after
 ``wire_delay_s`` later (the lockstep runner's convention: 2 bytes at 9600
 baud, 2.08 ms, by default). Between replies the device holds the last one.
 
-Per controller, per joint (:mod:`haptic_pc.bilateral`):
+Per controller, per joint (:class:`haptic_pc.mechanism.MechanismController`,
+the live device's implementation too; the laws are :mod:`haptic_pc.bilateral`):
 
 * ``decaff-a``: the reply's distances are paired with the coordinates they
   were computed from, so the device turns them into surface positions
@@ -37,6 +38,12 @@ any shape, ``oscillation_mm`` max - min of the signed distance over the
 run's last ``settle_window_s`` and ``rest_error_mm`` its mean (where the tip
 rests: < 0 inside, > 0 held short); ``peak_force_n`` the hand's largest force on
 the tip (the press the device resisted).
+
+:func:`run_multidof` runs a scene (:mod:`simulation.mechanisms.scene`) and adds
+the finger scenes' keys (``scene``, ``effects`` (none here),
+``peak_penetration_deg``, ``contact_error_deg``, ``oscillation_deg``: the tip
+figures as angles on the revolute joint's lever, null for the other
+mechanisms), plus ``mechanism`` and ``tip_start_mm``.
 """
 
 from __future__ import annotations
@@ -45,83 +52,32 @@ import collections
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
-from haptic_pc.bilateral import (
-    BilateralConfig,
-    BilateralDecaffA,
-    BilateralDecaffB,
-    TraditionalConfig,
-    TraditionalJoint,
+from haptic_pc.mechanism import (
+    JointInputs,
+    MechanismControlConfig,
+    MechanismController,
 )
 from kinematics.joint_precontact import analog_precontact, traditional_depths, zone_flags
 from kinematics.mechanisms import MechanismGeometry
 from kinematics.zones import Shape
+from simulation.mechanisms.bilateral import LEVER_M
+from simulation.mechanisms.device import apply_command
+from simulation.mechanisms.scene import (
+    CONTROLLERS,
+    DEFAULT_WIRE_DELAY_S,
+    LoopConfig,
+    MultidofScene,
+)
 
-__all__ = ["CONTROLLERS", "LoopConfig", "run_loop"]
-
-CONTROLLERS = ("decaff-a", "decaff-b", "traditional")
-#: the lockstep runner's default round trip: 2 bytes at 9600 baud.
-DEFAULT_WIRE_DELAY_S = 2 * 10 / 9600
-
-
-@dataclass(frozen=True, slots=True)
-class LoopConfig:
-    """One closed loop's controller and timing (joint units where per joint)."""
-
-    controller: str
-    exchange_rate_hz: float
-    duration_s: float
-    #: per-joint laws' geometry: alpha_star, alpha_max, trailing margin and
-    #: brake epsilon in joint units (one value for every joint).
-    alpha_star: float
-    alpha_max: float
-    trailing_margin: float
-    brake_epsilon: float
-    #: DECAFF-B's zone at the tip (m) and its shape for the RRR arm.
-    zone_m: float
-    zone_kind: str = "cube"
-    brake: bool = False
-    #: traditional: the display's surface spring and damper (N/m, N s/m)
-    #: and the joint motor's limit (N or N m).
-    wall_stiffness_n_per_m: float = 2000.0
-    wall_damping_n_s_per_m: float = 5.0
-    motor_force_max: float = 10.0
-    control_rate_hz: float = 1000.0
-    wire_delay_s: float = DEFAULT_WIRE_DELAY_S
-    settle_window_s: float = 0.25
-
-    def __post_init__(self) -> None:
-        if self.controller not in CONTROLLERS:
-            raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}")
-        for name in ("exchange_rate_hz", "duration_s", "control_rate_hz"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0.0):
-                raise ValueError(f"{name} must be positive and finite, got {v!r}")
-        if self.exchange_rate_hz > self.control_rate_hz:
-            raise ValueError("exchange_rate_hz cannot exceed control_rate_hz")
-        if not (math.isfinite(self.wire_delay_s) and self.wire_delay_s >= 0.0):
-            raise ValueError(f"wire_delay_s must be >= 0, got {self.wire_delay_s!r}")
-
-
-@dataclass(frozen=True, slots=True)
-class _Reply:
-    q_sent: tuple[float, ...]
-    upper: tuple[float, ...]
-    lower: tuple[float, ...]
-    zone_upper: tuple[bool, ...]
-    zone_lower: tuple[bool, ...]
-    inside: bool
-    depth_upper: tuple[float, ...]
-    depth_lower: tuple[float, ...]
+__all__ = ["CONTROLLERS", "DEFAULT_WIRE_DELAY_S", "LoopConfig", "run_loop", "run_multidof"]
 
 
 def _display(
     cfg: LoopConfig, geom: MechanismGeometry, shapes: Sequence[Shape], q: tuple[float, ...]
-) -> _Reply:
+) -> JointInputs:
+    """The lockstep display's answer to positions ``q``, in floats."""
     n = geom.n_joints
     tip = geom.tip(q)
     inside = min(s.signed_distance_m(tip) for s in shapes) <= 0.0
@@ -135,7 +91,8 @@ def _display(
         zu, zl = zone_flags(geom, shapes, q, cfg.zone_m, kind=cfg.zone_kind)
     else:
         du, dl, _ = traditional_depths(geom, shapes, q)
-    return _Reply(q, up, down, zu, zl, inside, du, dl)
+    pct = (100.0 if inside else 0.0,) * n
+    return JointInputs(q, up, down, zu, zl, pct, du, dl)
 
 
 def run_loop(
@@ -150,32 +107,12 @@ def run_loop(
     ``cfg``'s controller against ``shapes``; the report (module docstring)."""
     t0 = time.perf_counter()
     n = plant.n_joints
-    laws: list[Any] = []
-    if cfg.controller == "traditional":
-        trad = TraditionalConfig(
-            cfg.wall_stiffness_n_per_m, cfg.wall_damping_n_s_per_m, cfg.motor_force_max
-        )
-        laws = [TraditionalJoint(trad) for _ in range(n)]
-    else:
-        cls = BilateralDecaffA if cfg.controller == "decaff-a" else BilateralDecaffB
-        for lower_face, upper_face in plant.faces:
-            laws.append(
-                cls(
-                    BilateralConfig(
-                        lower_face=lower_face,
-                        upper_face=upper_face,
-                        alpha_star=cfg.alpha_star,
-                        alpha_max=cfg.alpha_max,
-                        trailing_margin=cfg.trailing_margin,
-                        brake_epsilon=cfg.brake_epsilon,
-                        exchange_period_s=1.0 / cfg.exchange_rate_hz,
-                    )
-                )
-            )
+    control = controller_config(cfg)
+    ctl = MechanismController(control, plant.faces, geom)
     dt = 1.0 / cfg.control_rate_hz
     cycles = int(math.floor(cfg.duration_s * cfg.control_rate_hz + 1e-9))
-    pending: collections.deque[tuple[float, _Reply]] = collections.deque()
-    reply: _Reply | None = None
+    pending: collections.deque[tuple[float, JointInputs]] = collections.deque()
+    reply: JointInputs | None = None
     next_exchange = 0.0
     exchanges = 0
     first_resist: float | None = None
@@ -184,10 +121,9 @@ def run_loop(
     peak_force = 0.0
     trace: list[tuple[float, float]] = []
     hand_k = _hand_stiffness(plant)
-    force = [0.0] * n
+    force: tuple[float, ...] = (0.0,) * n
     braked_cycles = 0
     q_prev = plant.q()
-    zone_depth: list[float | None] = [None] * n
     for k in range(cycles):
         t = k * dt
         q = plant.q()
@@ -199,40 +135,11 @@ def run_loop(
         while pending and pending[0][0] <= t + 1e-12:
             reply = pending.popleft()[1]
             fresh = True
-        if cfg.controller == "traditional":
-            plant.park()
-            if fresh and reply is not None:
-                period = 1.0 / cfg.exchange_rate_hz
-                force = [
-                    laws[i].step(reply.depth_upper[i], reply.depth_lower[i], period).force
-                    for i in range(n)
-                ]
-            plant.set_link_forces(force)
-        else:
-            carriers = plant.carriers()
-            targets, brakes = [], []
-            pct = 100.0 if (reply is not None and reply.inside) else 0.0
-            binary = cfg.controller == "decaff-b"
-            depths = _zone_depths(geom, q, q_prev, cfg.zone_m) if binary else None
-            if depths is not None:
-                zone_depth = depths
-            for i in range(n):
-                if reply is None:
-                    up = down = math.inf
-                    zu = zl = False
-                else:
-                    up = reply.q_sent[i] + reply.upper[i] - q[i]
-                    down = q[i] - (reply.q_sent[i] - reply.lower[i])
-                    zu, zl = reply.zone_upper[i], reply.zone_lower[i]
-                if cfg.controller == "decaff-a":
-                    cmd = laws[i].step(q[i], carriers[i], max(0.0, up), max(0.0, down), pct, dt)
-                else:
-                    cmd = laws[i].step(q[i], carriers[i], zu, zl, pct, dt, zone_depth[i])
-                targets.append(cmd.target)
-                brakes.append(cfg.brake and cmd.brake)
-            plant.set_targets(targets)
-            plant.set_brakes(brakes)
-            braked_cycles += any(brakes)
+        carriers = plant.carriers() if cfg.controller != "traditional" else q
+        cmd = ctl.step(q, carriers, q_prev, reply, fresh, dt)
+        apply_command(plant, cmd.targets, cmd.brakes, cmd.link_forces, cmd.park)
+        force = cmd.link_forces
+        braked_cycles += any(cmd.brakes)
         q_prev = q
         plant.advance(t + dt)
         tip = geom.tip(plant.q())
@@ -276,22 +183,6 @@ def run_loop(
     }
 
 
-def _zone_depths(
-    geom: MechanismGeometry, q: Sequence[float], q_prev: Sequence[float], zone_m: float
-) -> list[float | None] | None:
-    """DECAFF-B's zone depth per joint from the device's own kinematics: the
-    joint motion ``J^+ (zone_m u)`` that carries the tip ``zone_m`` along its
-    direction of motion ``u`` (None while the tip is still)."""
-    j = np.array(geom.jacobian(q), dtype=float)
-    dq = np.array(q, dtype=float) - np.array(q_prev, dtype=float)
-    v = j @ dq
-    speed = float(np.linalg.norm(v))
-    if not speed > 0.0:
-        return None
-    step, *_ = np.linalg.lstsq(j, zone_m * v / speed, rcond=None)
-    return [float(abs(a)) for a in step]
-
-
 def plant_path(plant: Any) -> Callable[[float], tuple[tuple[float, ...], tuple[float, ...]]]:
     return plant.path
 
@@ -303,3 +194,42 @@ def _hand_stiffness(plant: Any) -> float:
         lever = getattr(plant, "lever_m", None)
         return p.hand_stiffness / (lever * lever) if lever else p.hand_stiffness
     return plant.params.hand_stiffness_n_per_m
+
+
+def controller_config(cfg: LoopConfig) -> MechanismControlConfig:
+    """The per-joint controller ``cfg`` describes (its exchange period ``1 / S``)."""
+    return MechanismControlConfig(
+        controller=cfg.controller,
+        alpha_star=cfg.alpha_star,
+        alpha_max=cfg.alpha_max,
+        trailing_margin=cfg.trailing_margin,
+        brake_epsilon=cfg.brake_epsilon,
+        zone_m=cfg.zone_m,
+        exchange_period_s=1.0 / cfg.exchange_rate_hz,
+        brake=cfg.brake,
+        wall_stiffness_n_per_m=cfg.wall_stiffness_n_per_m,
+        wall_damping_n_s_per_m=cfg.wall_damping_n_s_per_m,
+        motor_force_max=cfg.motor_force_max,
+    )
+
+
+def run_multidof(scene: MultidofScene, progress=None) -> dict[str, Any]:
+    """Run ``scene`` closed loop; the report (module docstring)."""
+    plant = scene.build_plant()
+    report = run_loop(plant, scene.geometry, scene.shapes, scene.loop, progress=progress)
+    lever = LEVER_M if scene.mechanism == "revolute" else None
+
+    def deg(mm: float | None) -> float | None:
+        return None if (lever is None or mm is None) else math.degrees(1e-3 * mm / lever)
+
+    out = {
+        "scene": scene.name,
+        "mechanism": scene.mechanism,
+        "effects": [],
+        "tip_start_mm": [1e3 * v for v in scene.tip_start()],
+        "peak_penetration_deg": deg(report["max_penetration_mm"]),
+        "contact_error_deg": deg(report["contact_error_mm"]),
+        "oscillation_deg": deg(report["oscillation_mm"]),
+    }
+    out.update(report)
+    return {k: (float(v) if hasattr(v, "dtype") else v) for k, v in out.items()}

@@ -5,7 +5,7 @@ Rules of this module: every number comes from the closed loop of
 :mod:`experiments.multidof_loop` (the RRR arm's joint-space dynamics, the
 display's per-joint pre-contact each exchange over a 2.08 ms wire, the
 per-joint laws of :mod:`haptic_pc.bilateral` at 1 kHz), each cell a scene
-built through :func:`experiments.multidof_scene.parse_multidof` (the scene
+built through :func:`simulation.mechanisms.scene.parse_multidof` (the scene
 files' validation). The full grid is kept in
 ``experiments/data/multidof_rrr.json`` and its table is in the README ("The
 RRR arm on a rigid wall and box"); ``--quick`` runs two of its cells, which
@@ -38,7 +38,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from .multidof_scene import parse_multidof, run_multidof
+from simulation.mechanisms.scene import parse_multidof
+
+from .multidof_loop import run_multidof
 
 __all__ = ["CELLS", "QUICK_CELLS", "build", "measure", "run_cell", "table_markdown"]
 

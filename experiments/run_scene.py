@@ -15,7 +15,7 @@ haptic_pc controller with vr_pc's display in the loop is a lockstep run
 scene controller.
 
 A scene whose ``[scene]`` names a ``mechanism`` is a multi-DOF scene
-(``scenes/multidof_*.toml``): :mod:`experiments.multidof_scene` loads and
+(``scenes/multidof_*.toml``): :mod:`simulation.mechanisms.scene` loads and
 runs it, with these keys and the tip's ``contact_error_mm``,
 ``max_penetration_mm`` and ``oscillation_mm``.
 
@@ -155,7 +155,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run_from_args(args: argparse.Namespace) -> int:
-    from .multidof_scene import is_multidof, load_multidof, run_multidof
+    from simulation.mechanisms.scene import is_multidof, load_multidof
+
+    from .multidof_loop import run_multidof
 
     multidof = is_multidof(args.scene)
     try:

@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 
 from experiments.__main__ import main as experiments_main
-from experiments.multidof_scene import is_multidof, load_multidof, parse_multidof, run_multidof
+from experiments.multidof_loop import run_multidof
+from simulation.mechanisms.scene import is_multidof, load_multidof, parse_multidof
 from simulation.scene import SceneError
 
 SCENES = Path(__file__).resolve().parents[2] / "scenes"

@@ -30,11 +30,11 @@ edge, as the key names say; SI inside):
               free space), or kind = "box" with center_mm and half_mm; every
               position relative to the start tip
 
-The report: :func:`experiments.multidof_loop.run_loop`'s keys, and the finger
-scenes' keys (``scene``, ``effects`` (none here), ``peak_penetration_deg``,
-``contact_error_deg``, ``oscillation_deg``: the tip figures as angles on
-the revolute joint's lever, null for the other mechanisms), plus
-``mechanism`` and ``tip_start_mm``.
+Who reads it: ``python -m experiments run`` (:mod:`experiments.multidof_loop`
+runs the scene in simulated time) and ``haptic-pc --mechanism`` (the live
+device side: its mechanism, ``[start]``, ``[operator]`` and ``[control]``;
+:meth:`MultidofScene.build_plant` is the simulated device's plant).
+:class:`LoopConfig` is the scene's controller and timing.
 """
 
 from __future__ import annotations
@@ -55,19 +55,72 @@ from kinematics.mechanisms import (
 from kinematics.rrr import RRRArm
 from kinematics.zones import Box, Plane, Shape
 from shared.ranges import Range
-from simulation.mechanisms.bilateral import LEVER_M
-from simulation.mechanisms.plants import PrismaticPlant, RevolutePlant, RRRPlant, ThreePPlant
-from simulation.scene import (
+
+from ..scene import (
     SceneError,
     apply_overrides,
     check_value,
     expected,
     read_scene_table,
 )
+from .bilateral import LEVER_M
+from .plants import PrismaticPlant, RevolutePlant, RRRPlant, ThreePPlant
 
-from .multidof_loop import CONTROLLERS, DEFAULT_WIRE_DELAY_S, LoopConfig, run_loop
+__all__ = [
+    "CONTROLLERS",
+    "DEFAULT_WIRE_DELAY_S",
+    "MECHANISMS",
+    "LoopConfig",
+    "MultidofScene",
+    "is_multidof",
+    "load_multidof",
+    "mechanism_geometry",
+    "parse_multidof",
+]
 
-__all__ = ["MECHANISMS", "MultidofScene", "is_multidof", "load_multidof", "parse_multidof"]
+CONTROLLERS = ("decaff-a", "decaff-b", "traditional")
+#: the lockstep runner's default round trip: 2 bytes at 9600 baud.
+DEFAULT_WIRE_DELAY_S = 2 * 10 / 9600
+
+
+@dataclass(frozen=True, slots=True)
+class LoopConfig:
+    """One closed loop's controller and timing (joint units where per joint)."""
+
+    controller: str
+    exchange_rate_hz: float
+    duration_s: float
+    #: per-joint laws' geometry: alpha_star, alpha_max, trailing margin and
+    #: brake epsilon in joint units (one value for every joint).
+    alpha_star: float
+    alpha_max: float
+    trailing_margin: float
+    brake_epsilon: float
+    #: DECAFF-B's zone at the tip (m) and its shape for the RRR arm.
+    zone_m: float
+    zone_kind: str = "cube"
+    brake: bool = False
+    #: traditional: the display's surface spring and damper (N/m, N s/m)
+    #: and the joint motor's limit (N or N m).
+    wall_stiffness_n_per_m: float = 2000.0
+    wall_damping_n_s_per_m: float = 5.0
+    motor_force_max: float = 10.0
+    control_rate_hz: float = 1000.0
+    wire_delay_s: float = DEFAULT_WIRE_DELAY_S
+    settle_window_s: float = 0.25
+
+    def __post_init__(self) -> None:
+        if self.controller not in CONTROLLERS:
+            raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}")
+        for name in ("exchange_rate_hz", "duration_s", "control_rate_hz"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0.0):
+                raise ValueError(f"{name} must be positive and finite, got {v!r}")
+        if self.exchange_rate_hz > self.control_rate_hz:
+            raise ValueError("exchange_rate_hz cannot exceed control_rate_hz")
+        if not (math.isfinite(self.wire_delay_s) and self.wire_delay_s >= 0.0):
+            raise ValueError(f"wire_delay_s must be >= 0, got {self.wire_delay_s!r}")
+
 
 MECHANISMS = ("prismatic", "revolute", "3p", "rrr")
 ANGULAR = ("revolute", "rrr")
@@ -158,7 +211,7 @@ class MultidofScene:
 
     @property
     def geometry(self) -> MechanismGeometry:
-        return _geometry(self.mechanism)
+        return mechanism_geometry(self.mechanism)
 
     def tip_start(self) -> tuple[float, float, float]:
         return self.geometry.tip(self.q0)
@@ -191,7 +244,7 @@ class MultidofScene:
         return RRRPlant(path, self.q0)  # type: ignore[arg-type]
 
 
-def _geometry(mechanism: str) -> MechanismGeometry:
+def mechanism_geometry(mechanism: str) -> MechanismGeometry:
     return {
         "prismatic": PrismaticGeometry(),
         "revolute": RevoluteGeometry(LEVER_M),
@@ -283,7 +336,7 @@ def _parse(raw: Mapping[str, Any]) -> MultidofScene:
         raise SceneError("[[shape]]: missing; a multi-DOF scene states at least one shape")
     if not isinstance(shapes_raw, list):
         raise _expect("shape", shapes_raw, "[[shape]] tables")
-    geom = _geometry(mech)
+    geom = mechanism_geometry(mech)
     origin = geom.tip(q0)
     shapes = tuple(_shape(f"shape[{i}]", t, origin) for i, t in enumerate(shapes_raw))
     if min(s.signed_distance_m(origin) for s in shapes) <= 0.0:
@@ -334,25 +387,3 @@ def is_multidof(path: str | Path) -> bool:
 def load_multidof(path: str | Path, overrides: Sequence[str] = ()) -> MultidofScene:
     raw = apply_overrides(read_scene_table(path), overrides)
     return parse_multidof(raw, str(path))
-
-
-def run_multidof(scene: MultidofScene, progress=None) -> dict[str, Any]:
-    """Run ``scene`` closed loop; the report (module docstring)."""
-    plant = scene.build_plant()
-    report = run_loop(plant, scene.geometry, scene.shapes, scene.loop, progress=progress)
-    lever = LEVER_M if scene.mechanism == "revolute" else None
-
-    def deg(mm: float | None) -> float | None:
-        return None if (lever is None or mm is None) else math.degrees(1e-3 * mm / lever)
-
-    out = {
-        "scene": scene.name,
-        "mechanism": scene.mechanism,
-        "effects": [],
-        "tip_start_mm": [1e3 * v for v in scene.tip_start()],
-        "peak_penetration_deg": deg(report["max_penetration_mm"]),
-        "contact_error_deg": deg(report["contact_error_mm"]),
-        "oscillation_deg": deg(report["oscillation_mm"]),
-    }
-    out.update(report)
-    return {k: (float(v) if hasattr(v, "dtype") else v) for k, v in out.items()}
