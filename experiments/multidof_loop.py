@@ -56,8 +56,8 @@ from typing import Any
 
 from haptic_pc.mechanism import (
     JointInputs,
-    MechanismControlConfig,
     MechanismController,
+    control_config,
 )
 from kinematics.joint_precontact import analog_precontact, traditional_depths, zone_flags
 from kinematics.mechanisms import MechanismGeometry
@@ -107,7 +107,7 @@ def run_loop(
     ``cfg``'s controller against ``shapes``; the report (module docstring)."""
     t0 = time.perf_counter()
     n = plant.n_joints
-    control = controller_config(cfg)
+    control = control_config(cfg)
     ctl = MechanismController(control, plant.faces, geom)
     dt = 1.0 / cfg.control_rate_hz
     cycles = int(math.floor(cfg.duration_s * cfg.control_rate_hz + 1e-9))
@@ -194,23 +194,6 @@ def _hand_stiffness(plant: Any) -> float:
         lever = getattr(plant, "lever_m", None)
         return p.hand_stiffness / (lever * lever) if lever else p.hand_stiffness
     return plant.params.hand_stiffness_n_per_m
-
-
-def controller_config(cfg: LoopConfig) -> MechanismControlConfig:
-    """The per-joint controller ``cfg`` describes (its exchange period ``1 / S``)."""
-    return MechanismControlConfig(
-        controller=cfg.controller,
-        alpha_star=cfg.alpha_star,
-        alpha_max=cfg.alpha_max,
-        trailing_margin=cfg.trailing_margin,
-        brake_epsilon=cfg.brake_epsilon,
-        zone_m=cfg.zone_m,
-        exchange_period_s=1.0 / cfg.exchange_rate_hz,
-        brake=cfg.brake,
-        wall_stiffness_n_per_m=cfg.wall_stiffness_n_per_m,
-        wall_damping_n_s_per_m=cfg.wall_damping_n_s_per_m,
-        motor_force_max=cfg.motor_force_max,
-    )
 
 
 def run_multidof(scene: MultidofScene, progress=None) -> dict[str, Any]:

@@ -21,6 +21,7 @@ import logging
 import sys
 from collections.abc import Sequence
 
+from protocol import MECHANISM_JOINTS
 from shared import app
 from shared.blas import pin_blas_threads
 from shared.ranges import FlagRanges, OneLineParser, Range
@@ -229,6 +230,34 @@ def build_parser() -> argparse.ArgumentParser:
         "(repeatable; a test of channel isolation)",
     )
 
+    mech = p.add_argument_group(
+        "mechanism (instead of the finger; the simulated device only)",
+        "a bilateral mechanism (prismatic, revolute, 3p: three prismatic axes, rrr: the\n"
+        "Phantom-like arm), one channel per joint over the framed exchange (two slots a\n"
+        "joint); its plant, start, operator and control from a scenes/multidof_*.toml\n"
+        "(--scene; default scenes/multidof_M_wall.toml). --controller decaff-a | decaff-b |\n"
+        "traditional (default: the scene's); --exchange-hz (default: the scene's S). vr-pc\n"
+        "must show the same mechanism (else exit 6). The finger's flags do not apply.",
+    )
+    mech.add_argument(
+        "--mechanism",
+        choices=tuple(MECHANISM_JOINTS),
+        help="drive this mechanism instead of the finger",
+    )
+    mech.add_argument(
+        "--brake",
+        action="store_true",
+        default=None,
+        help="close each joint's brake when the law says so (DECAFF-A or DECAFF-B; "
+        "default: the scene's)",
+    )
+    mech.add_argument(
+        "--joint-fault",
+        metavar="J:T[:KIND]",
+        help="simulated sensor fault: joint J (1..joints) reads KIND from T s on: nan, inf, "
+        "or range (just outside the report's range; the default); a test of the safe state",
+    )
+
     cal = p.add_argument_group("calibration")
     cal.add_argument(
         "--calibration", metavar="FILE", help="load the calibration (JSON or TOML) from FILE"
@@ -248,8 +277,9 @@ def build_parser() -> argparse.ArgumentParser:
     ctl.add_argument(
         "--controller",
         choices=CONTROLLER_NAMES,
-        default="decaff-a",
-        help="control law (default decaff-a)",
+        default=None,
+        help="control law (default decaff-a; with --mechanism: decaff-a, decaff-b or "
+        "traditional, default the scene's)",
     )
     FLAG_RANGES.add(
         ctl,
@@ -368,7 +398,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     # A real-time loop must not share its core with BLAS worker threads (the
     # simulation's matrix exponentials): one thread each, before numpy loads.
     pin_blas_threads()
-    return app.run_program(build_parser(), argv, "haptic_pc", _run)
+    argv = list(sys.argv[1:] if argv is None else argv)
+
+    def body(args: argparse.Namespace, log: logging.Logger, signals: app.StopSignals) -> int:
+        if args.mechanism is not None or args.joint_fault is not None or args.brake:
+            from .mechanism_cli import run_mechanism
+
+            return run_mechanism(args, log, signals, explicit_flags(build_parser(), argv))
+        return _run(args, log, signals)
+
+    return app.run_program(build_parser(), argv, "haptic_pc", body)
+
+
+def explicit_flags(parser: argparse.ArgumentParser, argv: Sequence[str]) -> set[str]:
+    """The destinations ``argv`` sets itself (not by a default); ``parser`` is spent."""
+    unset = object()  # not a string: argparse converts string defaults with the flag's type
+    for action in parser._actions:
+        action.default = None if isinstance(action, argparse._AppendAction) else unset
+    parser.set_defaults(**{a.dest: a.default for a in parser._actions})
+    try:
+        ns = parser.parse_known_args(argv)[0]
+    except SystemExit:  # pragma: no cover - argv parsed once already
+        return set()
+    return {k for k, v in vars(ns).items() if v is not unset and v is not None}
 
 
 def operator_params(operator: str, pairs: Sequence[tuple[str, str]]) -> dict[str, float | int]:
@@ -387,7 +439,7 @@ def operator_params(operator: str, pairs: Sequence[tuple[str, str]]) -> dict[str
 def build_controller(args: argparse.Namespace):
     from .controllers import make_controller
 
-    name = args.controller
+    name = args.controller or "decaff-a"
     if name == "decaff-a":
         a_star = DEVICE.alpha_star_a_deg if args.alpha_star is None else args.alpha_star
         return make_controller(name, alpha_star_deg=a_star, alpha_max_deg=args.alpha_max)

@@ -79,6 +79,7 @@ __all__ = [
     "MechanismControlConfig",
     "MechanismController",
     "checked_mechanism_command",
+    "control_config",
     "decode_reply",
     "traditional_link_forces",
     "zone_depths",
@@ -118,6 +119,25 @@ class MechanismControlConfig:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f"{name} must be positive and finite, got {v!r}")
+
+
+def control_config(loop) -> MechanismControlConfig:
+    """The per-joint controller a scene's loop settings describe
+    (:class:`simulation.mechanisms.scene.LoopConfig`: the exchange period is
+    ``1 / exchange_rate_hz``)."""
+    return MechanismControlConfig(
+        controller=loop.controller,
+        alpha_star=loop.alpha_star,
+        alpha_max=loop.alpha_max,
+        trailing_margin=loop.trailing_margin,
+        brake_epsilon=loop.brake_epsilon,
+        zone_m=loop.zone_m,
+        exchange_period_s=1.0 / loop.exchange_rate_hz,
+        brake=loop.brake,
+        wall_stiffness_n_per_m=loop.wall_stiffness_n_per_m,
+        wall_damping_n_s_per_m=loop.wall_damping_n_s_per_m,
+        motor_force_max=loop.motor_force_max,
+    )
 
 
 @dataclass(frozen=True, slots=True)

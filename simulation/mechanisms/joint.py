@@ -51,7 +51,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..events import SwitchFn, find_first_event, make_switch
+from ..events import SwitchFn, SwitchShape, find_first_event, make_shape
 from ..linear import LinearMode, mass_spring_damper
 
 __all__ = ["BilateralJoint", "JointParams"]
@@ -179,6 +179,8 @@ class BilateralJoint:
         self.params = params
         self.max_step_s = max_step_s
         self._modes: dict[tuple[int, int], LinearMode] = {}
+        #: each mode's compiled switching shapes (they depend on the mode only)
+        self._shapes: dict[tuple, SwitchShape] = {}
         self.t_s = 0.0
         mid = -(params.lower_face + params.upper_face) / 2.0
         xc = x_link + mid if x_carrier is None else x_carrier
@@ -316,9 +318,19 @@ class BilateralJoint:
             self._modes[key] = mode
         return mode
 
+    def _switch_fn(self, tag: str, c: tuple, d: float, mode: LinearMode) -> SwitchFn:
+        """``c . s + d`` in ``mode``: its shape compiled once per mode (a real-time
+        loop refreshes every cycle; compiling each time cost 0.7 ms a cycle)."""
+        key = (self.contact, self.sigma, tag, c)
+        shape = self._shapes.get(key)
+        if shape is None:
+            shape = self._shapes[key] = make_shape(tag, c, mode)
+        return SwitchFn(shape, float(d))
+
     def _refresh(self) -> None:
         p = self.params
         mode = self._mode()
+        make_switch = self._switch_fn
         self._m = mode
         f_link = p.hand_stiffness * self.hand[0] + p.hand_damping * self.hand[1] + self.link_force
         if self.sigma == 0:
