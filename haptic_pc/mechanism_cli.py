@@ -195,7 +195,8 @@ def run_mechanism(
         log.error("%s", exc)
         return app.ExitCode.CONFIG
     geometry = scene.geometry
-    device = MechanismDevice(scene.build_plant(), geometry, fault)
+    # a plant slower than real time runs in slow motion: one control period a cycle
+    device = MechanismDevice(scene.build_plant(), geometry, fault, max_advance_s=1.0 / rate)
     core = MechanismCore(mech, control, device.faces, geometry, config)
     log.info(
         "mechanism %s (%d joints), %s%s, S = %.2f Hz, scene %s",
@@ -309,6 +310,8 @@ def run_mechanism(
             rejected_commands=core.rejected_commands,
             loop_misses=outcome.stats.missed,
             safe_reason=core.first_safe_reason or None,
+            simulated_s=device.plant.t_s,
+            device_lag_s=device.lag_s,
         )
         stats["link"] = {
             "replies": st.replies,

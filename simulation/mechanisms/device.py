@@ -17,6 +17,14 @@ the stops parked (each carrier centred on its link, the RRR's discs
 removed), so the device cannot resist the hand, which is what drive-off
 means to the operator.
 
+**Slower than real time.** The plants are exact and not cheap (the RRR arm's
+joint-space dynamics cost about 1 ms of computing per ms simulated here).
+With ``max_advance_s`` set, one read advances the plant by at most that much:
+a plant that cannot keep up runs in slow motion (its own time is the
+reading's ``t_s``, every cycle one control period of simulated time) instead
+of falling further behind with every longer advance. ``lag_s`` says how far
+its time trails the reader's.
+
 A sensor fault can be injected for tests (``fault``: joint, from when, what
 it reads: NaN, inf or an out-of-range value); the plant itself is unaffected.
 """
@@ -78,7 +86,19 @@ class MechanismDevice:
 
     name = "simulated-mechanism"
 
-    def __init__(self, plant: Any, geometry: Any, fault: SensorFault | None = None) -> None:
+    def __init__(
+        self,
+        plant: Any,
+        geometry: Any,
+        fault: SensorFault | None = None,
+        max_advance_s: float | None = None,
+    ) -> None:
+        if max_advance_s is not None and not (math.isfinite(max_advance_s) and max_advance_s > 0):
+            raise ValueError(f"max_advance_s must be positive, got {max_advance_s!r}")
+        self.max_advance_s = max_advance_s
+        #: how far the plant's time trails the last read's (s)
+        self.lag_s = 0.0
+        self.max_lag_s = 0.0
         self.plant = plant
         self.geometry = geometry
         self.n_joints = int(plant.n_joints)
@@ -93,16 +113,23 @@ class MechanismDevice:
         return tuple(self.plant.faces)
 
     def read(self, t_s: float) -> MechanismReading:
-        """Advance the plant to ``t_s`` (never backwards) and read it."""
+        """Advance the plant toward ``t_s`` (never backwards; at most
+        ``max_advance_s``) and read it; the reading's time is the plant's."""
         if not math.isfinite(t_s):
             raise ValueError(f"t_s must be finite, got {t_s!r}")
-        if t_s > self.plant.t_s:
-            self.plant.advance(t_s)
+        goal = t_s
+        if self.max_advance_s is not None:
+            goal = min(goal, self.plant.t_s + self.max_advance_s)
+        if goal > self.plant.t_s:
+            self.plant.advance(goal)
+        now = float(self.plant.t_s)
+        self.lag_s = max(0.0, t_s - now)
+        self.max_lag_s = max(self.max_lag_s, self.lag_s)
         q = list(self.plant.q())
         f = self.fault
-        if f is not None and t_s >= f.from_s:
+        if f is not None and now >= f.from_s:
             q[f.joint] = f.value
-        return MechanismReading(float(t_s), tuple(float(v) for v in q), self.plant.carriers())
+        return MechanismReading(now, tuple(float(v) for v in q), self.plant.carriers())
 
     def write(
         self,
