@@ -133,7 +133,7 @@ def run_mechanism(
     from shared.link import LinkLost, PortUnavailable, open_link
     from simulation.mechanisms.device import MechanismDevice
     from simulation.mechanisms.scene import is_multidof, load_multidof
-    from simulation.scene import SceneError
+    from simulation.scene import SceneError, read_scene_table
 
     from .cli import _await_fingers
     from .core import CoreConfig, exchange_every_for
@@ -150,7 +150,7 @@ def run_mechanism(
     path = resolve_scene(scene_arg)
     try:
         if not is_multidof(path):
-            load_multidof(path)  # the file's own error (missing, malformed), if it has one
+            read_scene_table(path)  # the file's own error (missing, not TOML), if it has one
             raise SceneError(f"{path}: not a mechanism scene ([scene] names no mechanism)")
         scene = load_multidof(path)
     except SceneError as exc:

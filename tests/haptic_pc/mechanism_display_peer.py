@@ -109,7 +109,8 @@ def main(argv: list[str] | None = None) -> int:
                             else:
                                 cmds.append(PreContact(codes[j].gap_code(dist)))
                 elif ctl == "decaff-b":
-                    zu, zl = zone_flags(geom, shapes, q, scene.loop.zone_m, kind=scene.loop.zone_kind)
+                    zone, kind = scene.loop.zone_m, scene.loop.zone_kind
+                    zu, zl = zone_flags(geom, shapes, q, zone, kind=kind)
                     for j in range(n):
                         for flag in (zu[j], zl[j]):
                             if inside and flag:
