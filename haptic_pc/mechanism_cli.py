@@ -303,6 +303,7 @@ def run_mechanism(
             exchange_hz=rate / every,
             exchanges=core.exchanges,
             frames_sent=st.frames_sent,
+            mode_frames=core.mode_frames,
             replies=st.replies,
             replies_applied=core.replies_applied,
             invalid_bytes=st.invalid,

@@ -19,10 +19,11 @@ safety. One :meth:`MechanismCore.cycle`:
    ``peer_stopped`` (the loop ends the run);
 3. **safety**: kill or the foot switch released (the terminal's ``k`` /
    ``f``), or the watchdog (no valid byte for ``watchdog_s``): the safe
-   command; recovery from the watchdog or the pedal is automatic, with a
-   fresh controller (no latch survives a gap) that starts from the next reply
-   (paired with the positions it answers, so an answer to a report from
-   before the gap still places its surface where it was);
+   command; **safe start**, as the finger's: at the start and after any of
+   these, the safe command until a fresh reply says no stop is in contact (every
+   slot understood, no Force code above 0: the device cannot pull a link out
+   of a surface, the operator backs out); then control resumes with a
+   fresh controller (no latch survives a gap) that starts from that reply;
 4. **the command** (the controller's, or the safe one) is checked
    (:func:`~haptic_pc.mechanism.checked_mechanism_command`: finite targets,
    link forces within the motor limit); a command that fails the check is
@@ -54,7 +55,17 @@ from .mechanism import (
     decode_reply,
 )
 
-__all__ = ["MechanismCore", "MechanismCycleResult", "MechanismInputs"]
+__all__ = ["SAFE_START", "MechanismCore", "MechanismCycleResult", "MechanismInputs"]
+
+#: The safe state before the first reply (and after any other) says the tip is free.
+SAFE_START = "safe start: waiting for a reply that the tip is outside every surface"
+
+
+def _outside(inputs, controller: str) -> bool:
+    """A reply says no stop is in contact: every joint's force code known and 0."""
+    if controller == "traditional":
+        return inputs.link_force is not None and all(f == 0.0 for f in inputs.link_force)
+    return all(p == 0.0 for p in inputs.force_pct)  # NaN (unknown) is not 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -153,6 +164,8 @@ class MechanismCore:
         self.unexpected_slots = 0
         self.rejected_commands = 0
         self.exchanges = 0
+        #: announcement frames of MODE_SAFE / MODE_FREE sent
+        self.mode_frames = 0
         #: the latched reason (a sensor fault, a command that failed its check)
         self.latched = ""
         #: why the run first went safe ("" if it never did)
@@ -166,6 +179,8 @@ class MechanismCore:
         self._peer_stopped = False
         self._pending = None
         self._mode_waiting: tuple[StatusCode, ...] | None = None
+        self._armed = False
+        self._why_prev = ""
 
     @property
     def exchange_period_s(self) -> float:
@@ -235,13 +250,24 @@ class MechanismCore:
             why = "foot switch released"
         if not why and silent > self.config.safety.watchdog_s:
             why = f"watchdog: no valid byte for {silent:.3f} s"
-        if why and not self._was_safe:
-            if not self.latched:
-                events.append(f"safe state: {why}; motors off, brakes open")
-        elif not why and self._was_safe:
-            events.append("safe state cleared: control resumes from a clean state")
+        if why:
+            self._armed = False
+        elif not self._armed:
+            if fresh is not None and _outside(fresh, self.control.controller):
+                self._armed = True
+            else:
+                why = SAFE_START
+        prev = self._why_prev
+        if why and why != prev and why != SAFE_START and not self.latched:
+            events.append(f"safe state: {why}; motors off, brakes open")
+        elif why == SAFE_START and prev and prev != SAFE_START:
+            events.append(f"{SAFE_START}; motors off")
+        elif not why and prev:
+            if self.first_safe_reason:
+                events.append("safe state cleared: control resumes from a clean state")
             self.controller = MechanismController(self.control, self.faces, self.geometry)
             self._pending = None
+        self._why_prev = why
         if fresh is not None:
             self._pending = fresh
         n = self.n_joints
@@ -273,7 +299,7 @@ class MechanismCore:
             code = StatusCode.MODE_SAFE if why else StatusCode.MODE_FREE
             mode = (code,) * (2 * n)
         self._was_safe = bool(why)
-        if why and not self.first_safe_reason:
+        if why and why != SAFE_START and not self.first_safe_reason:
             self.first_safe_reason = why
         frame = None
         if t + 1e-12 >= self._next_exchange:
@@ -293,6 +319,8 @@ class MechanismCore:
         if frame is not None and self._mode_waiting is not None:
             mode = mode or self._mode_waiting
             self._mode_waiting = None
+        if mode is not None:
+            self.mode_frames += 1
         if not fault:
             self._q_prev = q
             tip = self.geometry.tip(q)

@@ -20,7 +20,7 @@ from haptic_pc.mechanism import (
     decode_reply,
     traditional_link_forces,
 )
-from haptic_pc.mechanism_core import MechanismCore, MechanismInputs
+from haptic_pc.mechanism_core import SAFE_START, MechanismCore, MechanismInputs
 from haptic_pc.mechanism_log import MechanismCycleLog, mechanism_columns, read_mechanism_log
 from haptic_pc.safety import SafetyConfig
 from protocol import Force, FrameReply, PeerStopped, PreContact, Status, StatusCode
@@ -173,6 +173,7 @@ def test_the_core_reports_each_exchange_and_applies_replies() -> None:
     frames = []
     for k in range(100):
         res = core.cycle(_reading(k * 1e-3, 1e-4 * k), heard=True)
+        assert res.safe and res.safe_reason == SAFE_START  # no reply yet
         if res.report_frame is not None:
             frames.append(res.report_frame)
             assert protocol.decode_positions("prismatic", res.report_frame)[0] == pytest.approx(
@@ -182,47 +183,65 @@ def test_the_core_reports_each_exchange_and_applies_replies() -> None:
     reply = FrameReply((PreContact(4), PreContact(50)), frames[-1], 0.0, 2)
     res = core.cycle(_reading(0.1, 0.01), [reply], heard=True)
     assert res.reply and not res.safe and core.replies_applied == 1
+    assert core.first_safe_reason == ""  # the safe start is not a fault
+    # a reply of contact does not arm a safe core; one of free space does
+    core2 = _core()
+    touch = FrameReply((Force(100), PreContact(50)), frames[-1], 0.0, 2)
+    assert core2.cycle(_reading(0.0, 0.01), [touch], heard=True).safe
+    assert not core2.cycle(_reading(0.001, 0.01), [reply], heard=True).safe
+
+
+def _armed(mech: str = "prismatic", controller: str = "decaff-a") -> MechanismCore:
+    core = _core(mech, controller)
+    free = FrameReply((PreContact(50), PreContact(50)), _betas("prismatic", (0.0,)), 0.0, 0)
+    assert not core.cycle(_reading(0.0, 0.0), [free], heard=True).safe
+    return core
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, 0.2])
 def test_a_sensor_fault_latches_the_safe_state_and_the_display_is_told(bad: float) -> None:
-    core = _core()
-    core.cycle(_reading(0.0, 0.001), heard=True)
+    core = _armed()
     res = core.cycle(_reading(0.001, bad), heard=True)
     assert res.safe and res.command == MechanismCommand.safe(1)
     assert "sensor fault: joint x" in res.safe_reason and "latched" in res.safe_reason
     modes = None
     frame = None
     for k in range(2, 80):
-        r = core.cycle(_reading(k * 1e-3, 0.001 if k > 10 else bad), heard=True)
+        free = FrameReply((PreContact(50), PreContact(50)), _betas("prismatic", (0.0,)), 0.0, 0)
+        r = core.cycle(_reading(k * 1e-3, 0.001 if k > 10 else bad), [free], heard=True)
         assert r.safe and r.command.park and r.command.link_forces == (0.0,)
         if r.report_frame is not None and frame is None:
             frame, modes = r.report_frame, r.mode_frame
-    # the next report carries the last valid position, then MODE_SAFE in every slot
+    # the next report (the sensor reads again; the fault stays latched) carries a valid
+    # position, then MODE_SAFE in every slot
     assert protocol.decode_positions("prismatic", frame)[0] == pytest.approx(0.001)
     assert modes == (StatusCode.MODE_SAFE,) * 2
     assert core.first_safe_reason.startswith("sensor fault")
 
 
 def test_watchdog_goes_safe_and_recovers_with_a_clean_controller() -> None:
-    core = _core()
-    core.cycle(_reading(0.0, 0.0), heard=True)
+    core = _armed()
     ctl_before = core.controller
     res = core.cycle(_reading(0.3, 0.0), heard=False)
     assert res.safe and res.safe_reason.startswith("watchdog")
-    res = core.cycle(_reading(0.301, 0.0), heard=True)
-    assert not res.safe and core.controller is not ctl_before
+    assert any("safe state: watchdog" in e for e in res.events)
+    res = core.cycle(_reading(0.301, 0.0), heard=True)  # bytes again, no reply yet
+    assert res.safe and res.safe_reason == SAFE_START
+    free = FrameReply((PreContact(50), PreContact(50)), _betas("prismatic", (0.0,)), 0.0, 1)
+    res = core.cycle(_reading(0.302, 0.0), [free], heard=True)
+    assert not res.safe and res.reply and core.controller is not ctl_before
+    assert any("safe state cleared" in e for e in res.events)
     assert core.latched == "" and core.first_safe_reason.startswith("watchdog")
 
 
 def test_kill_and_foot_switch_make_it_safe_and_stop_is_seen() -> None:
-    core = _core()
+    core = _armed()
     r = core.cycle(MechanismInputs(0.0, (0.0,), (0.0,), (), kill=True), heard=True)
     assert r.safe and r.safe_reason == "kill"
     r = core.cycle(MechanismInputs(0.001, (0.0,), (0.0,), (), foot_switch=False), heard=True)
     assert r.safe and r.safe_reason == "foot switch released"
     r = core.cycle(_reading(0.002, 0.0), [PeerStopped()], heard=True)
-    assert r.peer_stopped and not r.safe
+    assert r.peer_stopped and r.safe_reason == SAFE_START
 
 
 # -- the log and the device -----------------------------------------------------------

@@ -84,7 +84,7 @@ def _run_wall(socat_pair, spawn, tmp_path, controller: str) -> tuple[dict, np.nd
     display.wait_for_line("READY ")
     log = tmp_path / f"{controller}.csv"
     hp = spawn(_haptic(b, "rrr", "--controller", controller, "--seconds", "2.5",
-                       "--log", str(log)), name="haptic")  # fmt: skip
+                       "--log", str(log), "--watchdog", "2"), name="haptic")  # fmt: skip
     assert "mechanism=rrr" in hp.wait_for_line("READY ", timeout_s=60)
     assert hp.wait(90) == 0, hp.stderr()
     assert display.wait(30) == 0, display.stderr()
@@ -94,14 +94,18 @@ def _run_wall(socat_pair, spawn, tmp_path, controller: str) -> tuple[dict, np.nd
     assert shown["frames_lost"] == 0 and shown["invalid"] == 0
     assert stats["mechanism"] == "rrr" and stats["controller"] == controller
     assert stats["invalid_bytes"] == 0 and stats["unexpected_slots"] == 0
-    assert stats["frames_sent"] == stats["exchanges"] >= 30
+    assert stats["exchanges"] >= 30 and stats["mode_frames"] == 2  # SAFE at start, FREE
+    assert stats["frames_sent"] == stats["exchanges"] + stats["mode_frames"]
     assert stats["replies"] >= stats["exchanges"] - 2 and stats["replies_applied"] >= 20
     assert stats["safe_reason"] is None and "loop_misses" in stats
     assert stats["link"]["unpaired_replies"] == 0
     cols = read_mechanism_log(log)
     assert cols["exchange"].sum() == stats["exchanges"]
     assert cols["reply"].sum() == stats["replies_applied"]
-    assert cols["safe"][-1] == 1.0 and cols["safe"][:-1].sum() == 0
+    # the safe start until the first reply that the tip is free, the final safe row
+    armed = int(np.argmax(cols["reply"] == 1.0))
+    assert cols["safe"][-1] == 1.0 and cols["safe"][armed:-1].sum() == 0
+    assert armed <= 2 * 34 + 10 and cols["safe"][:armed].all()
     return stats, _signed_distances(log, scene)
 
 
@@ -160,7 +164,8 @@ def test_an_out_of_range_position_goes_safe_and_the_display_is_told(
     late = cols["t_s"] >= 0.5
     early = ~late
     assert late.sum() > 100 and early.sum() > 100
-    assert np.all(cols["safe"][late] == 1.0) and np.all(cols["safe"][early] == 0.0)
+    armed = int(np.argmax(cols["reply"] == 1.0))
+    assert np.all(cols["safe"][late] == 1.0) and np.all(cols["safe"][armed:][early[armed:]] == 0)
     assert np.all(cols["link_force0"][late] == 0.0) and np.all(cols["brake0"][late] == 0.0)
     assert np.all(np.isnan(cols["target0"][late]))  # parked: nothing driven
     shown = json.loads(display.lines[-1])
