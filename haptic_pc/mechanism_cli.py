@@ -12,7 +12,9 @@ What comes from where: the mechanism, the plant, its start, the simulated
 operator and the ``[control]`` settings from the scene (``--scene FILE``, or
 ``scenes/multidof_M_wall.toml``); ``--controller``, ``--brake``,
 ``--exchange-hz`` / ``--exchange-every`` and ``--rate`` override the scene's
-when given. Errors of the command line or the scene: one line, exit 2; a
+when given. Scheduling is normal unless ``--realtime`` is given (a plant
+slower than real time keeps the loop from ever sleeping; SCHED_FIFO would
+then starve the display's process). Errors of the command line or the scene: one line, exit 2; a
 display that refuses the mechanism (it shows fingers or another one) or never
 answers: the event's line, exit 6.
 """
@@ -274,15 +276,25 @@ def run_mechanism(
             report_every_s=args.report_every,
             say=log.info,
         )
-        log.info("scheduling: %s", app.request_realtime_priority(args.realtime))
+        # normal scheduling unless --realtime is given: a simulated plant slower than real
+        # time keeps the loop busy without sleeping, and a SCHED_FIFO loop that never sleeps
+        # starves the display and socat on a two-core machine (measured: replies 0.25 s late)
+        priority = args.realtime if "realtime" in explicit else None
+        log.info("scheduling: %s", app.request_realtime_priority(priority))
         signals.on_stop(lambda name: loop.request_stop(f"stopped by {name}"))
         use_keys = args.keys if args.keys is not None else sys.stdin.isatty()
         if use_keys:
             KeyboardControl(loop).start()
             log.info("%s", KeyboardControl.HELP)
+        # the sender thread must get the GIL promptly: a plant that computes for a whole
+        # cycle would otherwise hold a report frame back by the 5 ms default switch
+        # interval (measured on the RRR arm: a median of 10 cycles from report to reply)
+        switch = sys.getswitchinterval()
+        sys.setswitchinterval(2e-4)
         try:
             outcome = loop.run()
         finally:
+            sys.setswitchinterval(switch)
             if cycle_log is not None:
                 cycle_log.close()
         if outcome.exit_code == app.ExitCode.OK:

@@ -258,7 +258,8 @@ class MechanismCore:
             else:
                 why = SAFE_START
         prev = self._why_prev
-        if why and why != prev and why != SAFE_START and not self.latched:
+        kind = why.split(":")[0]  # "watchdog", "kill", ...: its figures change every cycle
+        if why and kind != prev.split(":")[0] and why != SAFE_START and not self.latched:
             events.append(f"safe state: {why}; motors off, brakes open")
         elif why == SAFE_START and prev and prev != SAFE_START:
             events.append(f"{SAFE_START}; motors off")
