@@ -96,9 +96,12 @@ def _run_wall(socat_pair, spawn, tmp_path, controller: str) -> tuple[dict, np.nd
     assert stats["invalid_bytes"] == 0 and stats["unexpected_slots"] == 0
     assert stats["exchanges"] >= 30 and stats["mode_frames"] == 2  # SAFE at start, FREE
     assert stats["frames_sent"] == stats["exchanges"] + stats["mode_frames"]
-    assert stats["replies"] >= stats["exchanges"] - 2 and stats["replies_applied"] >= 20
+    # every reply paired with its report, none stale; the last few may still be on their
+    # way when the run ends (the RRR runs in slow motion: a reply can take 2-3 exchanges)
+    assert stats["link"]["unpaired_replies"] == 0 and stats["link"]["stale_replies"] == 0
+    assert shown["frames"] >= stats["replies"] >= 0.8 * stats["exchanges"]
+    assert stats["replies_applied"] >= 20
     assert stats["safe_reason"] is None and "loop_misses" in stats
-    assert stats["link"]["unpaired_replies"] == 0
     cols = read_mechanism_log(log)
     assert cols["exchange"].sum() == stats["exchanges"]
     assert cols["reply"].sum() == stats["replies_applied"]
