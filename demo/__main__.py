@@ -854,8 +854,8 @@ def main(argv: list[str] | None = None) -> int:
 def check_mechanism_args(args: argparse.Namespace) -> str:
     """Why the --mechanism arguments cannot run ("" = they can); loads the scene into
     ``args.scene`` and its path into ``args.scene_path``."""
-    from experiments.multidof_scene import load_multidof
     from shared.scene_files import resolve_scene
+    from simulation.mechanisms.scene import load_multidof
     from simulation.scene import SceneError
 
     if args.fingers != 1 or args.surfaces or args.object:

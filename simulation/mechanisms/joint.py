@@ -179,7 +179,7 @@ class BilateralJoint:
         self.params = params
         self.max_step_s = max_step_s
         self._modes: dict[tuple[int, int], LinearMode] = {}
-        #: compiled switching-function shapes per (mode, tag, c): see _switch_fn.
+        #: each mode's compiled switching shapes (they depend on the mode only)
         self._shapes: dict[tuple, SwitchShape] = {}
         self.t_s = 0.0
         mid = -(params.lower_face + params.upper_face) / 2.0
@@ -319,10 +319,9 @@ class BilateralJoint:
         return mode
 
     def _switch_fn(self, tag: str, c: tuple, d: float, mode: LinearMode) -> SwitchFn:
-        """``c . s + d`` in ``mode``: the compiled shape (``c`` and its rate in the mode)
-        is kept per mode and ``c``, since only ``d`` moves with the target; compiling
-        it afresh at every refresh (each control cycle) was most of a joint's cost."""
-        key = (id(mode), tag, c)
+        """``c . s + d`` in ``mode``: its shape compiled once per mode (a real-time
+        loop refreshes every cycle; compiling each time cost 0.7 ms a cycle)."""
+        key = (self.contact, self.sigma, tag, c)
         shape = self._shapes.get(key)
         if shape is None:
             shape = self._shapes[key] = make_shape(tag, c, mode)
@@ -331,6 +330,7 @@ class BilateralJoint:
     def _refresh(self) -> None:
         p = self.params
         mode = self._mode()
+        make_switch = self._switch_fn
         self._m = mode
         f_link = p.hand_stiffness * self.hand[0] + p.hand_damping * self.hand[1] + self.link_force
         if self.sigma == 0:
@@ -345,27 +345,27 @@ class BilateralJoint:
         if self.contact < 0:  # spring about the lower face: its offset is an input
             f_link += p.contact_stiffness * p.lower_face
             f_carrier -= p.contact_stiffness * p.lower_face
-            fns.append(self._switch_fn("loss", (1, 0, -1, 0), -p.lower_face, mode))
+            fns.append(make_switch("loss", (1, 0, -1, 0), -p.lower_face, mode))
         elif self.contact > 0:
             f_link += p.contact_stiffness * p.upper_face
             f_carrier -= p.contact_stiffness * p.upper_face
-            fns.append(self._switch_fn("loss", (-1, 0, 1, 0), p.upper_face, mode))
+            fns.append(make_switch("loss", (-1, 0, 1, 0), p.upper_face, mode))
         else:
-            fns.append(self._switch_fn("lower", (-1, 0, 1, 0), p.lower_face, mode))
-            fns.append(self._switch_fn("upper", (1, 0, -1, 0), -p.upper_face, mode))
+            fns.append(make_switch("lower", (-1, 0, 1, 0), p.lower_face, mode))
+            fns.append(make_switch("upper", (1, 0, -1, 0), -p.upper_face, mode))
         if self.sigma == BRAKED:
             kb, cb, fh = p.brake_stiffness, p.brake_damping, p.brake_hold_force
             a = self.brake_anchor
             assert a is not None
-            fns.append(self._switch_fn("slip", (0, 0, -kb, -cb), kb * a - fh, mode))
-            fns.append(self._switch_fn("slip", (0, 0, kb, cb), -fh - kb * a, mode))
+            fns.append(make_switch("slip", (0, 0, -kb, -cb), kb * a - fh, mode))
+            fns.append(make_switch("slip", (0, 0, kb, cb), -fh - kb * a, mode))
         elif self.sigma == 0:
-            fns.append(self._switch_fn("sat+", (0, 0, -ks, -bs), ks * g - fm, mode))
-            fns.append(self._switch_fn("sat-", (0, 0, ks, bs), -fm - ks * g, mode))
+            fns.append(make_switch("sat+", (0, 0, -ks, -bs), ks * g - fm, mode))
+            fns.append(make_switch("sat-", (0, 0, ks, bs), -fm - ks * g, mode))
         elif self.sigma > 0:
-            fns.append(self._switch_fn("unsat", (0, 0, ks, bs), fm - ks * g, mode))
+            fns.append(make_switch("unsat", (0, 0, ks, bs), fm - ks * g, mode))
         else:
-            fns.append(self._switch_fn("unsat", (0, 0, -ks, -bs), ks * g + fm, mode))
+            fns.append(make_switch("unsat", (0, 0, -ks, -bs), ks * g + fm, mode))
         self._u = (f_link, f_carrier)
         self._fns = fns
 

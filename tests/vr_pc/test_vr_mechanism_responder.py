@@ -17,6 +17,7 @@ from kinematics.joint_precontact import analog_precontact, traditional_depths, z
 from kinematics.rrr import RRRArm, forward, geometric_ik
 from kinematics.zones import Box, Plane
 from protocol import Force, Invalid, PreContact, Status, StatusCode
+from simulation.mechanisms.scene import load_multidof
 from vr_pc.mechanism_config import (
     MechanismConfig,
     MechanismSceneError,
@@ -24,11 +25,6 @@ from vr_pc.mechanism_config import (
     parse_mechanism_scene,
 )
 from vr_pc.mechanism_responder import MechanismResponder, describe_command
-
-try:  # the multi-DOF scene loader's home once the device side's branch (m15d) is merged
-    from simulation.mechanisms.scene import load_multidof
-except ImportError:
-    from experiments.multidof_scene import load_multidof
 
 REPO = Path(__file__).resolve().parents[2]
 SCENES = sorted((REPO / "scenes").glob("multidof_*.toml"))
