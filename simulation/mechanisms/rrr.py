@@ -467,6 +467,10 @@ class RRRArmDynamics:
                 rtol=self.rtol,
                 atol=self.atol,
                 events=evs or None,
+                # the whole span first (at most max_step_s, a control cycle): the error
+                # control shrinks it when it must; scipy's initial-step search would cost
+                # two right-hand sides and most of a call's overhead at one call a cycle
+                first_step=t_end_s - self.t_s,
             )
             if not sol.success:
                 raise RuntimeError(f"RRR integration failed at t = {self.t_s}: {sol.message}")
