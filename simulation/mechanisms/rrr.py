@@ -222,6 +222,8 @@ class RRRArmDynamics:
         kk = np.array([float(v) for v in k])
         if kk.shape != (3,) or not np.all(np.isfinite(kk)) or np.any(kk <= 0.0):
             raise ValueError(f"stop stiffness: three positive values (N m/rad), got {k!r}")
+        if np.array_equal(kk, self.stop_k):
+            return  # unchanged (the owner sets it every control cycle): no energy moves
         before = self._stop_energy()
         self.stop_k = kk
         self.work_stops += self._stop_energy() - before
@@ -240,6 +242,8 @@ class RRRArmDynamics:
             raise ValueError("stops: three angles each (rad, +-inf for none), no NaN")
         if np.any(lo >= hi):
             raise ValueError(f"stops: each lower stop must be below its upper one, {lo}, {hi}")
+        if np.array_equal(lo, self.lower) and np.array_equal(hi, self.upper):
+            return  # unchanged: the contact set stays the event-located one
         before = self._stop_energy()
         self.lower, self.upper = lo, hi
         q = self.y[:3]
