@@ -57,6 +57,7 @@ from demo.readout import (
     PressTracker,
     format_press,
     status_line,
+    summary_table,
     terminal_width,
 )
 from demo.summary import find_presses, read_cycle_log, summarize_presses
@@ -654,18 +655,7 @@ def format_legend() -> str:
 
 
 def format_table(summaries: list[dict]) -> str:
-    width = 22
-    lines = ["".ljust(width) + "".join(s["controller"].rjust(16) for s in summaries)]
-    for label, key, fmt, _ in ROWS:
-        cells = []
-        for s in summaries:
-            v = s.get(key)
-            try:
-                cells.append(fmt.format(v).rjust(16))
-            except (TypeError, ValueError):
-                cells.append(str(v).rjust(16))
-        lines.append(label.ljust(width) + "".join(cells))
-    return "\n".join(lines)
+    return summary_table(summaries, ROWS, [s["controller"] for s in summaries], 16)
 
 
 def format_fingers(summaries: list[dict]) -> str:
@@ -755,6 +745,23 @@ def run_one(args: argparse.Namespace, controller: str) -> dict:
         run.cleanup()
 
 
+def run_controllers(args: argparse.Namespace, controllers) -> list[dict] | int:
+    """Each controller's run in turn: the summaries, or the exit code when none can be
+    given (1: a run failed; 130: interrupted before any finished)."""
+    summaries: list[dict] = []
+    try:
+        for c in controllers:
+            summaries.append(run_one(args, c))
+    except DemoError as exc:
+        print(f"demo: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("\ndemo: interrupted", file=sys.stderr)
+        if not summaries:
+            return 130
+    return summaries
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.seconds < 0:
@@ -816,17 +823,9 @@ def main(argv: list[str] | None = None) -> int:
         + f"; output in {args.run_dir} ({args.out / 'latest'})",
         flush=True,
     )
-    summaries = []
-    try:
-        for c in controllers:
-            summaries.append(run_one(args, c))
-    except DemoError as exc:
-        print(f"demo: {exc}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("\ndemo: interrupted", file=sys.stderr)
-        if not summaries:
-            return 130
+    summaries = run_controllers(args, controllers)
+    if isinstance(summaries, int):
+        return summaries
     print()
     print(format_table(summaries))
     print()
@@ -886,17 +885,9 @@ def run_mechanism(args: argparse.Namespace) -> int:
         f"({args.out / 'latest'})",
         flush=True,
     )
-    summaries = []
-    try:
-        for c in controllers:
-            summaries.append(run_one(args, c))
-    except DemoError as exc:
-        print(f"demo: {exc}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("\ndemo: interrupted", file=sys.stderr)
-        if not summaries:
-            return 130
+    summaries = run_controllers(args, controllers)
+    if isinstance(summaries, int):
+        return summaries
     print()
     print(format_mechanism_table(summaries))
     for s in summaries:

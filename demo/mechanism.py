@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from demo.mechanism_summary import SETTLE_WINDOW_S, signed_distances_m, tip_metrics
-from demo.readout import CLEAR_LINE, terminal_width
+from demo.readout import CLEAR_LINE, summary_table, terminal_width
 
 __all__ = ["MECHANISM_ROWS", "MechanismLog", "format_mechanism_table", "read_mechanism_columns"]
 
@@ -119,25 +119,11 @@ def _nonzero(cell: str | None) -> bool:
 
 
 def format_mechanism_table(summaries: list[dict]) -> str:
-    width = 22
-    lines = [
-        "".ljust(width)
-        + "".join((s["controller"] + (" + brake" if s.get("brake") else "")).rjust(18)
-                  for s in summaries)
-    ]  # fmt: skip
-    for label, key, fmt, _ in MECHANISM_ROWS:
-        cells = []
-        for s in summaries:
-            v = s.get(key)
-            try:
-                cells.append(fmt.format(v).rjust(18))
-            except (TypeError, ValueError):
-                cells.append(str(v).rjust(18))
-        lines.append(label.ljust(width) + "".join(cells))
+    """The runs side by side, then a line per row saying what it measures."""
+    heads = [s["controller"] + (" + brake" if s.get("brake") else "") for s in summaries]
     legend_w = max(len(label) for label, *_ in MECHANISM_ROWS)
-    lines.append("")
-    lines += [f"{label.ljust(legend_w)}  {legend}" for label, _, _, legend in MECHANISM_ROWS]
-    return "\n".join(lines)
+    legend = [f"{label.ljust(legend_w)}  {text}" for label, _, _, text in MECHANISM_ROWS]
+    return "\n".join([summary_table(summaries, MECHANISM_ROWS, heads, 18), "", *legend])
 
 
 def default_scene(mechanism: str) -> str:

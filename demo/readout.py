@@ -18,7 +18,14 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["LogFollower", "PressReport", "PressTracker", "format_press", "status_line"]
+__all__ = [
+    "LogFollower",
+    "PressReport",
+    "PressTracker",
+    "format_press",
+    "status_line",
+    "summary_table",
+]
 
 CLEAR_LINE = "\r\x1b[K"  # carriage return, then erase to the end of the line
 
@@ -139,3 +146,20 @@ def terminal_width(default: int = 120) -> int:
         return os.get_terminal_size().columns
     except OSError:
         return default
+
+
+def summary_table(summaries: list[dict], rows, heads: list[str], cell: int) -> str:
+    """The summaries side by side: a column per run headed ``heads``, a line per
+    ``(label, key, format, legend)`` row (a value the format refuses is shown as is)."""
+    width = 22
+    lines = ["".ljust(width) + "".join(h.rjust(cell) for h in heads)]
+    for label, key, fmt, _ in rows:
+        cells = []
+        for s in summaries:
+            v = s.get(key)
+            try:
+                cells.append(fmt.format(v).rjust(cell))
+            except (TypeError, ValueError):
+                cells.append(str(v).rjust(cell))
+        lines.append(label.ljust(width) + "".join(cells))
+    return "\n".join(lines)

@@ -52,6 +52,7 @@ __all__ = [
     "REALTIME_RANGE",
     "SECONDS_RANGE",
     "ExitCode",
+    "display_outcome",
     "Interrupted",
     "StopSignals",
     "add_shell_arguments",
@@ -379,6 +380,33 @@ def unfreeze_garbage() -> None:
 
 
 # -- the whole life of a program --------------------------------------------------------------
+
+
+def display_outcome(
+    log: logging.Logger,
+    *,
+    port: str,
+    handshake_timeout_s: float,
+    handshake_failed: bool,
+    lost: object | None,
+    error: object | None,
+) -> ExitCode:
+    """A display's exit code at the end of its run, with the one line that says why:
+    no HELLO within the handshake timeout, the link lost (``lost``), an internal error
+    in the link thread (``error``, already logged with its traceback), else OK."""
+    if handshake_failed:
+        log.error(
+            "no HELLO on %s within %g s: is haptic_pc running on the other end of the link?",
+            port,
+            handshake_timeout_s,
+        )
+        return ExitCode.HANDSHAKE
+    if lost is not None:
+        log.error("link lost: %s", lost)
+        return ExitCode.LINK_LOST
+    if error is not None:
+        return ExitCode.INTERNAL
+    return ExitCode.OK
 
 
 def run_program(

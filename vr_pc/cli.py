@@ -701,19 +701,14 @@ def _run(
                 clock=time.perf_counter,
             )
         run_info["seconds"] = time.monotonic() - started
-        if handshake_failed[0]:
-            log.error(
-                "no HELLO on %s within %g s: is haptic_pc running on the other end of the link?",
-                args.port,
-                args.handshake_timeout,
-            )
-            return app.ExitCode.HANDSHAKE
-        if responder.lost is not None:
-            log.error("link lost: %s", responder.lost)
-            return app.ExitCode.LINK_LOST
-        if responder.error is not None:
-            return app.ExitCode.INTERNAL
-        return app.ExitCode.OK
+        return app.display_outcome(
+            log,
+            port=args.port,
+            handshake_timeout_s=args.handshake_timeout,
+            handshake_failed=bool(handshake_failed[0]),
+            lost=responder.lost,
+            error=responder.error,
+        )
     finally:
         if responder is not None:
             responder.stop()

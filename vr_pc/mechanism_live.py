@@ -283,19 +283,14 @@ def run_mechanism(
                 clock=time.perf_counter,
             )
         info["seconds"] = time.monotonic() - started
-        if handshake_failed[0]:
-            log.error(
-                "no HELLO on %s within %g s: is haptic_pc running on the other end of the link?",
-                args.port,
-                args.handshake_timeout,
-            )
-            return app.ExitCode.HANDSHAKE
-        if mlink.lost is not None:
-            log.error("link lost: %s", mlink.lost)
-            return app.ExitCode.LINK_LOST
-        if mlink.error is not None:
-            return app.ExitCode.INTERNAL
-        return app.ExitCode.OK
+        return app.display_outcome(
+            log,
+            port=args.port,
+            handshake_timeout_s=args.handshake_timeout,
+            handshake_failed=bool(handshake_failed[0]),
+            lost=mlink.lost,
+            error=mlink.error,
+        )
     finally:
         if mlink is not None:
             mlink.stop()

@@ -140,4 +140,13 @@ def test_the_issues_soft_surface_yields_to_its_equilibrium_where_the_sampled_loo
     doc = json.loads(summary.read_text())
     eq = equilibrium_deg(71.42, 10.0)  # 4.83 deg: the hand's 100 N/m against the surface
     assert abs(doc["rest_penetration_deg"] - eq) <= max(0.2 * eq, 1.0), doc
-    assert doc["max_penetration_deg"] < 2.0 * eq and doc["oscillation_deg"] <= 2.0, doc
+    assert doc["max_penetration_deg"] < 2.0 * eq, doc
+    # at rest, the end of the run: the last 10 angles sent spread by at most 2 deg (the
+    # unstable 29 Hz loop swings 6-8 deg there). Not the summary's median over presses: on
+    # a loaded machine a late reply can make the first press bounce once (2 presses, one
+    # of them the bounce), which is the start's timing, not the rest's stability.
+    from demo.summary import read_cycle_log
+
+    trace = read_cycle_log(doc["log"])
+    sent = trace.report_byte[(trace.report_byte >= 0) & (trace.report_byte <= 180)]
+    assert len(sent) > 100 and sent[-10:].max() - sent[-10:].min() <= 2, sent[-10:]

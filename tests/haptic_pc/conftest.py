@@ -84,3 +84,28 @@ def sim_calibration() -> Calibration:
     from haptic_pc.simulated import simulated_calibration
 
     return simulated_calibration()
+
+
+def answer_as_vr_pc(link, model, stop) -> None:
+    """vr_pc's job in miniature, on a thread: answer every byte at once (through vr_pc's
+    own connection, :class:`vr_pc.display_peer.DisplayPeer`) until ``stop`` is set."""
+    from shared.link import LinkLost
+    from vr_pc.display_peer import DisplayPeer
+
+    display = DisplayPeer(model)
+    t = 0.0
+    while not stop.is_set():
+        try:
+            data = link.receive(0.01)
+        except LinkLost:
+            return
+        for b in data:
+            t += 1e-3
+            for reply in display(b, t):
+                link.send(reply)
+
+
+@pytest.fixture
+def vr_responder() -> Callable:
+    """:func:`answer_as_vr_pc`: ``vr_responder(link, model, stop)`` on a thread."""
+    return answer_as_vr_pc

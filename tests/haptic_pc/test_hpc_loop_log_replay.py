@@ -25,34 +25,21 @@ from haptic_pc.safety import SafetyConfig
 from shared.app import ExitCode
 from shared.device import EndOfInput
 from shared.endpoint import Endpoint
-from shared.link import LinkLost, memory_link_pair
+from shared.link import memory_link_pair
 from vr_pc.contact_model import ContactModel, Surface
-from vr_pc.display_peer import DisplayPeer
-
-
-def responder(link, model: ContactModel, stop: threading.Event) -> None:
-    """vr_pc's job in miniature: answer every byte at once (through vr_pc's connection)."""
-    display = DisplayPeer(model)
-    t = 0.0
-    while not stop.is_set():
-        try:
-            data = link.receive(0.01)
-        except LinkLost:
-            return
-        for b in data:
-            t += 1e-3
-            for reply in display(b, t):
-                link.send(reply)
 
 
 def approach(t: float) -> float:
     return min(20.0 + 300.0 * max(t - 0.1, 0.0), 90.0)
 
 
-def test_loop_runs_fixed_cycle_count_exchanges_and_logs(tmp_path, scripted_device, nominal_cal):
+def test_loop_runs_fixed_cycle_count_exchanges_and_logs(
+    tmp_path, vr_responder, scripted_device, nominal_cal
+):
     a, b = memory_link_pair()
     stop = threading.Event()
-    th = threading.Thread(target=responder, args=(b, ContactModel(Surface(60, 7142, 650)), stop))
+    model = ContactModel(Surface(60, 7142, 650))
+    th = threading.Thread(target=vr_responder, args=(b, model, stop))
     th.start()
     try:
         ep = Endpoint(a, protocol.decode_command)

@@ -17,31 +17,17 @@ from haptic_pc.loop import RealTimeLoop
 from haptic_pc.safety import SafetyConfig
 from shared.device import DriveMode
 from shared.endpoint import Endpoint
-from shared.link import LinkLost, memory_link_pair
+from shared.link import memory_link_pair
 from vr_pc.contact_model import ContactModel, Surface
-from vr_pc.display_peer import DisplayPeer
 
 FAULT_S = 0.25
 
 
-def _responder(link, stop: threading.Event) -> None:
-    display = DisplayPeer(ContactModel(Surface(60, 7142, 650)))
-    t = 0.0
-    while not stop.is_set():
-        try:
-            data = link.receive(0.01)
-        except LinkLost:
-            return
-        for b in data:
-            t += 1e-3
-            for reply in display(b, t):
-                link.send(reply)
-
-
-def _run(scripted_device, nominal_cal, beta_of_t):
+def _run(vr_responder, scripted_device, nominal_cal, beta_of_t):
     a, b = memory_link_pair()
     stop = threading.Event()
-    th = threading.Thread(target=_responder, args=(b, stop))
+    model = ContactModel(Surface(60, 7142, 650))
+    th = threading.Thread(target=vr_responder, args=(b, model, stop))
     th.start()
     results = []
     try:
@@ -62,10 +48,12 @@ def _run(scripted_device, nominal_cal, beta_of_t):
 
 
 def test_a_pot_at_the_rail_makes_one_finger_safe_with_the_motor_off(
-    scripted_device, nominal_cal
+    vr_responder, scripted_device, nominal_cal
 ) -> None:
     # 216 deg on the nominal 0..5 V pot is 6 V: beyond the span by far more than 30 deg
-    results = _run(scripted_device, nominal_cal, lambda t: 30.0 if t < FAULT_S else 216.0)
+    results = _run(
+        vr_responder, scripted_device, nominal_cal, lambda t: 30.0 if t < FAULT_S else 216.0
+    )
     before = [r for r in results if r.t_s < FAULT_S - 0.05]
     after = [r for r in results if r.t_s >= FAULT_S]
     assert before and after
@@ -80,9 +68,11 @@ def test_a_pot_at_the_rail_makes_one_finger_safe_with_the_motor_off(
     assert len(notes) == 1 and "6.000 V" in notes[0]
 
 
-def test_a_pot_within_its_margin_is_not_a_fault(scripted_device, nominal_cal) -> None:
+def test_a_pot_within_its_margin_is_not_a_fault(vr_responder, scripted_device, nominal_cal) -> None:
     # 185 deg (5.14 V) is past the span but within the 30-deg margin: clamped, not a fault
-    results = _run(scripted_device, nominal_cal, lambda t: 30.0 if t < FAULT_S else 185.0)
+    results = _run(
+        vr_responder, scripted_device, nominal_cal, lambda t: 30.0 if t < FAULT_S else 185.0
+    )
     events = [e for r in results for e in r.events]
     assert not any(e.startswith("channel fault") for e in events)
     assert not any("sensor fault" in r.safe_reason for r in results)
