@@ -13,7 +13,7 @@ operator and the ``[control]`` settings from the scene (``--scene FILE``, or
 ``scenes/multidof_M_wall.toml``); ``--controller``, ``--brake``,
 ``--exchange-hz`` / ``--exchange-every`` and ``--rate`` override the scene's
 when given. Scheduling is normal unless ``--realtime`` is given (a plant
-slower than real time keeps the loop from ever sleeping; SCHED_FIFO would
+that overruns its cycles keeps the loop from ever sleeping; SCHED_FIFO would
 then starve the display's process). Errors of the command line or the scene: one line, exit 2; a
 display that refuses the mechanism (it shows fingers or another one) or never
 answers: the event's line, exit 6.

@@ -17,8 +17,9 @@ the stops parked (each carrier centred on its link, the RRR's discs
 removed), so the device cannot resist the hand, which is what drive-off
 means to the operator.
 
-**Slower than real time.** The plants are exact and not cheap (the RRR arm's
-joint-space dynamics cost about 1 ms of computing per ms simulated here).
+**Slower than real time.** The plants are exact and not free (the RRR arm's
+joint-space dynamics cost about 0.24 ms of computing per ms simulated here; a
+loaded machine can still make a cycle overrun).
 With ``max_advance_s`` set, one read advances the plant by at most that much:
 a plant that cannot keep up runs in slow motion (its own time is the
 reading's ``t_s``, every cycle one control period of simulated time) instead

@@ -43,8 +43,9 @@ minus the hand's work plus the dissipated energy, the last two integrated
 alongside the motion -- closes to 1e-10 of the work exchanged (measured
 6e-12). At ``rtol = 1e-8`` the angles are off by 9e-9 rad. Contact switches
 with a 1e-12 rad hysteresis (see :data:`CONTACT_HYSTERESIS_RAD`). Cost:
-about 0.26 s of CPU per simulated second in 1 ms steps (17,500 right-hand-side
-evaluations a second, in scalars; the matrix form took 4 s).
+about 0.24 s of CPU per simulated second in 1 ms steps (16,200 right-hand-side
+evaluations a second, in scalars, each call's first step the whole span; the
+matrix form took 4 s).
 """
 
 from __future__ import annotations
