@@ -38,6 +38,7 @@ import signal
 import sys
 import textwrap
 import threading
+import time
 import tomllib
 from collections.abc import Callable, Iterator, Sequence
 from enum import IntEnum
@@ -51,6 +52,7 @@ __all__ = [
     "EXIT_MEANINGS",
     "REALTIME_RANGE",
     "SECONDS_RANGE",
+    "DisplayRun",
     "ExitCode",
     "display_outcome",
     "Interrupted",
@@ -380,6 +382,45 @@ def unfreeze_garbage() -> None:
 
 
 # -- the whole life of a program --------------------------------------------------------------
+
+
+class DisplayRun:
+    """When a display's run is over: ``stop`` set (a signal), its link thread
+    ``finished``, ``seconds`` elapsed (None: no limit), or no HELLO counted by
+    ``endpoint.stats.hellos_received`` within ``handshake_timeout_s`` (None: wait
+    for ever; :attr:`handshake_failed` then says so, for :func:`display_outcome`).
+    Times are ``time.monotonic`` seconds from construction."""
+
+    def __init__(
+        self,
+        stop: Any,
+        finished: Any,
+        endpoint: Any,
+        seconds: float | None,
+        handshake_timeout_s: float | None,
+    ) -> None:
+        self.stop, self.finished, self.endpoint = stop, finished, endpoint
+        self.seconds, self.handshake_timeout_s = seconds, handshake_timeout_s
+        self.started = time.monotonic()
+        self.handshake_failed = False
+
+    def elapsed_s(self) -> float:
+        return time.monotonic() - self.started
+
+    def should_stop(self) -> bool:
+        if self.stop.is_set() or self.finished.is_set():
+            return True
+        elapsed = self.elapsed_s()
+        if self.seconds is not None and elapsed >= self.seconds:
+            return True
+        if (
+            self.handshake_timeout_s is not None
+            and self.endpoint.stats.hellos_received == 0
+            and elapsed >= self.handshake_timeout_s
+        ):
+            self.handshake_failed = True
+            return True
+        return False
 
 
 def display_outcome(

@@ -612,24 +612,10 @@ def _run(
         print(_ready(args.port, settings, mode, plan), flush=True)
         log.info("answering on %s; waiting for HELLO from haptic_pc", args.port)
 
-        started = time.monotonic()
-        handshake_failed = [False]
-        seconds = app.run_seconds(args)
-
-        def should_stop() -> bool:
-            if stop.is_set() or responder.finished.is_set():
-                return True
-            elapsed = time.monotonic() - started
-            if seconds is not None and elapsed >= seconds:
-                return True
-            if (
-                args.handshake_timeout is not None
-                and endpoint.stats.hellos_received == 0
-                and elapsed >= args.handshake_timeout
-            ):
-                handshake_failed[0] = True
-                return True
-            return False
+        run = app.DisplayRun(
+            stop, responder.finished, endpoint, app.run_seconds(args), args.handshake_timeout
+        )
+        should_stop = run.should_stop
 
         if window is None:
             while not should_stop():
@@ -700,12 +686,12 @@ def _run(
                 on_saved=lambda p: log.info("screenshot saved to %s", p),
                 clock=time.perf_counter,
             )
-        run_info["seconds"] = time.monotonic() - started
+        run_info["seconds"] = run.elapsed_s()
         return app.display_outcome(
             log,
             port=args.port,
             handshake_timeout_s=args.handshake_timeout,
-            handshake_failed=bool(handshake_failed[0]),
+            handshake_failed=run.handshake_failed,
             lost=responder.lost,
             error=responder.error,
         )

@@ -237,24 +237,10 @@ def run_mechanism(
             config.name,
             args.port,
         )
-        started = time.monotonic()
-        handshake_failed = [False]
-        seconds = app.run_seconds(args)
-
-        def should_stop() -> bool:
-            if stop.is_set() or mlink.finished.is_set():
-                return True
-            elapsed = time.monotonic() - started
-            if seconds is not None and elapsed >= seconds:
-                return True
-            if (
-                args.handshake_timeout is not None
-                and endpoint.stats.hellos_received == 0
-                and elapsed >= args.handshake_timeout
-            ):
-                handshake_failed[0] = True
-                return True
-            return False
+        run = app.DisplayRun(
+            stop, mlink.finished, endpoint, app.run_seconds(args), args.handshake_timeout
+        )
+        should_stop = run.should_stop
 
         if window is None:
             while not should_stop():
@@ -282,12 +268,12 @@ def run_mechanism(
                 on_saved=lambda p: log.info("screenshot saved to %s", p),
                 clock=time.perf_counter,
             )
-        info["seconds"] = time.monotonic() - started
+        info["seconds"] = run.elapsed_s()
         return app.display_outcome(
             log,
             port=args.port,
             handshake_timeout_s=args.handshake_timeout,
-            handshake_failed=bool(handshake_failed[0]),
+            handshake_failed=run.handshake_failed,
             lost=mlink.lost,
             error=mlink.error,
         )
