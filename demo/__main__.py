@@ -764,8 +764,8 @@ def run_controllers(args: argparse.Namespace, controllers) -> list[dict] | int:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    if args.seconds < 0:
-        print("demo: --seconds must be >= 0", file=sys.stderr)
+    if not (math.isfinite(args.seconds) and args.seconds >= 0):
+        print("demo: --seconds must be a finite number >= 0", file=sys.stderr)
         return 2
     if not 0 <= args.surface <= 180:
         print("demo: --surface must be in 0..180 deg", file=sys.stderr)

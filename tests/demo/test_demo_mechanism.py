@@ -66,3 +66,6 @@ def test_a_scene_of_another_mechanism_is_refused_in_one_line(tmp_path) -> None:
     assert out.stderr.strip().splitlines()[-1].endswith("is a 3p scene; --mechanism is rrr")
     out = _demo(tmp_path, "--mechanism", "rrr", "--fingers", "3", timeout=30)
     assert out.returncode == 2 and "--fingers" in out.stderr
+    for bad in ("inf", "nan"):  # refused before any process starts
+        out = _demo(tmp_path, "--mechanism", "rrr", "--seconds", bad, timeout=30)
+        assert out.returncode == 2 and "--seconds must be a finite number" in out.stderr
