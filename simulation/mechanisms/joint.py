@@ -159,8 +159,12 @@ class BilateralJoint:
     ``set_hand(x, v)`` and ``set_target(G)`` hold until changed;
     ``advance(t_end)`` steps in pieces of at most ``max_step`` seconds
     (exact stepping: the results do not depend on it beyond rounding).
-    Counters: ``n_events``, ``contacts_lower``, ``contacts_upper``,
-    ``sticks``; energy (J): ``energy_injected``, ``energy_worst_piece``,
+    Counters: ``n_events``, ``n_pieces`` (exact pieces whose energy is
+    balanced), ``contacts_lower``, ``contacts_upper``, ``sticks``;
+    ``balance_magnitude_j``, the largest term any piece's balance was computed
+    from (its held forces times its coordinates, its stored energies): rounding
+    alone leaves up to a few ``eps`` of it in each piece's ``energy_injected``;
+    energy (J): ``energy_injected``, ``energy_worst_piece``,
     ``work_external``, ``work_exchanged`` (sum of |work| per piece),
     ``dissipated``; ``brake_slips`` (the brake's holding force exceeded).
     ``first_contact`` is ``(time_s, x_link, "lower"|"upper")``
@@ -191,6 +195,8 @@ class BilateralJoint:
         self.brake_anchor: float | None = None
         self.brake_slips = 0
         self.n_events = 0
+        self.n_pieces = 0
+        self.balance_magnitude_j = 0.0
         self.contacts_lower = 0
         self.contacts_upper = 0
         self.sticks = 0
@@ -415,7 +421,23 @@ class BilateralJoint:
         z1 = (dxl, s1[VL], dxc, s1[VC])
         w = us[0] * dxl + us[1] * dxc
         d = mode.dissipated(z0, us, h)
-        imbalance = (mode.energy(z1) - mode.energy(z0)) - w + d
+        e0, e1 = mode.energy(z0), mode.energy(z1)
+        imbalance = (e1 - e0) - w + d
+        self.n_pieces += 1
+        # dx = s1 - s0 (and s1 itself) round at the coordinates' size, and the
+        # shifted force us = u - K s0 at the held force's: the terms rounding
+        # acts on are |us| |x| and |u| |dx|, beside the energies
+        mag = (
+            abs(us[0]) * max(abs(s0[XL]), abs(s1[XL]))
+            + abs(us[1]) * max(abs(s0[XC]), abs(s1[XC]))
+            + abs(u[0] * dxl)
+            + abs(u[1] * dxc)
+            + e0
+            + e1
+            + abs(d)
+        )
+        if mag > self.balance_magnitude_j:
+            self.balance_magnitude_j = mag
         self.energy_injected += imbalance
         self.energy_worst_piece = max(self.energy_worst_piece, imbalance)
         self.work_external += w

@@ -106,5 +106,13 @@ class ThreePrismatic:
         return sum(a.n_events for a in self.axes)
 
     @property
+    def n_pieces(self) -> int:
+        return sum(a.n_pieces for a in self.axes)
+
+    @property
+    def balance_magnitude_j(self) -> float:
+        return max(a.balance_magnitude_j for a in self.axes)
+
+    @property
     def sticks(self) -> int:
         return sum(a.sticks for a in self.axes)

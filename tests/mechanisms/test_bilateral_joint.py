@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from simulation.mechanisms import BilateralJoint, JointParams, prismatic_params, revolute_params
+from tests.rounding import energy_bound, joint_energy_bound, perturbed_steps
 
 PRISMATIC = prismatic_params()
 REVOLUTE = revolute_params()
@@ -83,8 +84,8 @@ def presses(x_stop_lo: float, x_stop_hi: float, depth: float):
     return intent
 
 
-@pytest.mark.parametrize("params", [PRISMATIC, REVOLUTE], ids=["prismatic", "revolute"])
-def test_no_energy_added_with_contacts_both_ways_and_saturation(params: JointParams) -> None:
+def pressed_both_ways(params: JointParams) -> BilateralJoint:
+    """1.2 s of presses into both stops, 1.5 times the servo's force past each."""
     joint = BilateralJoint(
         params, x_link=0.0, x_carrier=-0.5 * (params.lower_face + params.upper_face)
     )
@@ -92,11 +93,19 @@ def test_no_energy_added_with_contacts_both_ways_and_saturation(params: JointPar
     joint.set_target(g)
     depth = 1.5 * params.force_max / params.hand_stiffness  # 15 N (m) or 1.2 N m (rad)
     drive(joint, presses(g + params.lower_face, g + params.upper_face, depth), 1.2)
+    return joint
+
+
+@pytest.mark.parametrize("params", [PRISMATIC, REVOLUTE], ids=["prismatic", "revolute"])
+def test_no_energy_added_with_contacts_both_ways_and_saturation(params: JointParams) -> None:
+    joint = pressed_both_ways(params)
     assert joint.contacts_lower >= 2 and joint.contacts_upper >= 2
     assert joint.n_events > 8  # contacts, losses and servo saturations
     assert joint.work_exchanged > 1e-4
-    assert abs(joint.energy_injected) < 1e-12 * joint.work_exchanged
-    assert joint.energy_worst_piece < 1e-13 * joint.work_exchanged
+    assert abs(joint.energy_injected) < joint_energy_bound(joint, 1e-12)
+    assert joint.energy_worst_piece < energy_bound(
+        1e-13, joint.work_exchanged, 1, joint.balance_magnitude_j
+    )  # one piece's floor
     # the books balance: work in = stored change + dissipated (1e-12)
     assert all(math.isfinite(v) for v in joint.s)
 
@@ -163,13 +172,40 @@ def test_random_hardware_stays_finite_and_passive(k_h, b_h, k_c, b_c, depth) -> 
     params = prismatic_params(
         hand_stiffness=k_h, hand_damping=b_h, contact_stiffness=k_c, contact_damping=b_c
     )
+    joint = random_hardware_run(params, depth)
+    assert all(math.isfinite(v) for v in joint.s)
+    assert joint.energy_injected < joint_energy_bound(joint, 1e-11)
+
+
+def random_hardware_run(params: JointParams, depth: float) -> BilateralJoint:
     joint = BilateralJoint(params, x_link=0.0)
     g = joint.x_carrier
     joint.set_target(g)
     lo, hi = g + params.lower_face, g + params.upper_face
     drive(joint, presses(lo, hi, depth), 0.25)
-    assert all(math.isfinite(v) for v in joint.s)
-    assert joint.energy_injected < 1e-11 * max(joint.work_exchanged, 1e-9)
+    return joint
+
+
+@pytest.mark.parametrize("params", [PRISMATIC, REVOLUTE], ids=["prismatic", "revolute"])
+def test_the_energy_bounds_catch_a_step_matrix_off_by_1e_9(params: JointParams) -> None:
+    """The bounds above (the sum, the worst piece, and the random hardware's
+    one-sided bound on a stiff, lightly damped example), with every step matrix
+    scaled by 1 + 1e-9: each fails by orders of magnitude (measured, clean /
+    perturbed, in units of the bound: the sum 0.012 / 6,500 prismatic, 0.012 /
+    5,100 revolute; the worst piece 0.07 / 3,400 and 0.03 / 5,300; the stiff
+    hardware 5e-4 / 5,200)."""
+    with perturbed_steps(1e-9):
+        joint = pressed_both_ways(params)
+        stiff = random_hardware_run(
+            prismatic_params(
+                hand_stiffness=100.0, hand_damping=0.0, contact_stiffness=3e5, contact_damping=0.0
+            ),
+            0.3,
+        )
+    assert abs(joint.energy_injected) > 10.0 * joint_energy_bound(joint, 1e-12)
+    worst = energy_bound(1e-13, joint.work_exchanged, 1, joint.balance_magnitude_j)
+    assert joint.energy_worst_piece > 10.0 * worst
+    assert stiff.energy_injected > 10.0 * joint_energy_bound(stiff, 1e-11)
 
 
 def test_bad_parameters_and_inputs_are_refused() -> None:

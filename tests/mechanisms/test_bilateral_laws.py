@@ -10,6 +10,7 @@ import pytest
 
 from haptic_pc.bilateral import BilateralConfig, BilateralDecaffA, BilateralDecaffB
 from simulation.mechanisms import BilateralJoint, prismatic_params
+from tests.rounding import joint_energy_bound, perturbed_steps
 
 D, SPAN = 0.005, 0.04  # the source's d and D_x (m)
 CFG = BilateralConfig(
@@ -114,13 +115,10 @@ def test_bad_config_is_refused() -> None:
         BilateralConfig(D, SPAN - D, 0.01, 0.05, 0.025, 1e-5)
 
 
-@pytest.mark.parametrize("law_cls", [BilateralDecaffA, BilateralDecaffB], ids=["A", "B"])
-def test_closed_loop_on_the_prismatic_joint_stops_at_both_walls(law_cls) -> None:
-    """Rigid walls 30 mm either side, distances (or zone flags) every 1 ms
-    cycle; the hand presses 10 mm past the upper wall, then 10 mm past the
-    lower one. The stop ahead meets the link at each wall: peak penetration
-    and rest error under 1 mm, no limit cycle at rest, the trailing stop
-    never touches, no energy added by the integrator."""
+def walls_run(law_cls):
+    """The closed loop of the test below: the joint, the peak penetrations at the
+    upper and lower wall, the rests at each, and the cycles in contact on the
+    wrong side."""
     x_lo, x_hi = -0.03, 0.03
     cfg = dataclasses.replace(CFG, exchange_period_s=1e-3)
     joint = BilateralJoint(prismatic_params(D, SPAN), x_link=0.0)
@@ -159,10 +157,30 @@ def test_closed_loop_on_the_prismatic_joint_stops_at_both_walls(law_cls) -> None
             rest["lo"].append(x_lo - joint.x_link)
         if (joint.contact > 0 and joint.x_link < 0.0) or (joint.contact < 0 and joint.x_link > 0.0):
             wrong_side += 1
+    return joint, peak_hi, peak_lo, rest, wrong_side
+
+
+@pytest.mark.parametrize("law_cls", [BilateralDecaffA, BilateralDecaffB], ids=["A", "B"])
+def test_closed_loop_on_the_prismatic_joint_stops_at_both_walls(law_cls) -> None:
+    """Rigid walls 30 mm either side, distances (or zone flags) every 1 ms
+    cycle; the hand presses 10 mm past the upper wall, then 10 mm past the
+    lower one. The stop ahead meets the link at each wall: peak penetration
+    and rest error under 1 mm, no limit cycle at rest, the trailing stop
+    never touches, no energy added by the integrator."""
+    joint, peak_hi, peak_lo, rest, wrong_side = walls_run(law_cls)
     assert joint.contacts_upper >= 1 and joint.contacts_lower >= 1
     assert peak_hi < 1e-3 and peak_lo < 1e-3
     for side in ("hi", "lo"):
         assert max(abs(v) for v in rest[side]) < 1e-3
         assert max(rest[side]) - min(rest[side]) < 1e-5  # at rest: no limit cycle
     assert wrong_side == 0
-    assert abs(joint.energy_injected) < 1e-12 * joint.work_exchanged
+    assert abs(joint.energy_injected) < joint_energy_bound(joint, 1e-12)
+
+
+def test_the_energy_bound_catches_a_step_matrix_off_by_1e_9() -> None:
+    """The closed loop's energy bound above, with every step matrix scaled by
+    1 + 1e-9: it fails by orders of magnitude (measured: the clean run sits at
+    7e-4 of its bound, the perturbed one at 7,500 times it)."""
+    with perturbed_steps(1e-9):
+        joint = walls_run(BilateralDecaffA)[0]
+    assert abs(joint.energy_injected) > 10.0 * joint_energy_bound(joint, 1e-12)

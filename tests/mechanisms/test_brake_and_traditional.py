@@ -19,6 +19,7 @@ from haptic_pc.bilateral import (
     TraditionalJoint,
 )
 from simulation.mechanisms import BilateralJoint, prismatic_params
+from tests.rounding import joint_energy_bound, perturbed_steps
 
 D, SPAN = 0.005, 0.04
 EPS = 1e-5
@@ -164,7 +165,7 @@ def test_the_brake_holds_a_press_the_motor_cannot() -> None:
     assert pen_held < 30.0 / 1e5 + 30.0 / 2e5 + 1e-4
     assert braked > 1000 and held.brake_slips == 0 and held.braked
     for j in (free, held):
-        assert abs(j.energy_injected) < 1e-12 * j.work_exchanged
+        assert abs(j.energy_injected) < joint_energy_bound(j, 1e-12)
 
 
 def test_traditional_pushes_only_after_penetration() -> None:
@@ -199,3 +200,13 @@ def test_traditional_on_the_joint_penetrates_and_decaff_does_not() -> None:
     assert pen_trad == pytest.approx(5.0 / (k_wall + 100.0), rel=0.05)
     _, pen_decaff, _ = closed_loop(5.0, brake=False)
     assert pen_trad > 3 * pen_decaff
+
+
+@pytest.mark.parametrize("brake", [False, True], ids=["free", "braked"])
+def test_the_energy_bounds_catch_a_step_matrix_off_by_1e_9(brake: bool) -> None:
+    """The 30 N press's energy bounds above, with every step matrix scaled by
+    1 + 1e-9: each fails by orders of magnitude (measured: clean 0.028 / 8e-4
+    of the bound, free / braked; perturbed 4,500 / 1,800 times it)."""
+    with perturbed_steps(1e-9):
+        joint = closed_loop(30.0, brake=brake)[0]
+    assert abs(joint.energy_injected) > 10.0 * joint_energy_bound(joint, 1e-12)

@@ -13,6 +13,20 @@ from hypothesis import strategies as st
 
 from kinematics import forward
 from simulation.mechanisms.rrr import RRRArmDynamics, RRRDynamicsParams, mass_matrix
+from tests.rounding import arm_energy_bound
+
+
+def _off_by(relative: float):
+    """The arm's right-hand side with the state's rate (q', q'') scaled by
+    ``1 + relative``: a wrong integrator (DOP853 has no step matrix to perturb)."""
+    exact = RRRArmDynamics._rhs
+
+    def wrong(self, t, y):
+        out = exact(self, t, y)
+        out[:6] *= 1.0 + relative
+        return out
+
+    return wrong
 
 P = RRRDynamicsParams()
 Q0 = (math.radians(30.0), math.radians(-30.0), 0.0)
@@ -83,7 +97,7 @@ def test_free_swing_conserves_energy_through_the_velocity_terms(gravity: float) 
     arm.advance(0.3)
     assert arm.dissipated == 0.0
     assert abs(arm.work_hand) > 1e-3  # energy really moved between arm and hand spring
-    assert abs(arm.energy_imbalance()) < 1e-10 * abs(arm.work_hand)
+    assert abs(arm.energy_imbalance()) < arm_energy_bound(arm, 1e-10, arm.work_hand)
 
 
 def trial(rtol: float, atol: float, seconds: float = 0.4) -> RRRArmDynamics:
@@ -119,7 +133,7 @@ def test_stated_error_bound_verified_by_refinement() -> None:
     assert np.max(np.abs(np.subtract(run.q, ref.q))) < 1e-10
     assert math.dist(run.tip(), ref.tip()) < 1e-11
     exchanged = abs(run.work_hand) + run.dissipated
-    assert abs(run.energy_imbalance()) < 1e-10 * exchanged
+    assert abs(run.energy_imbalance()) < arm_energy_bound(run, 1e-10, exchanged)
     assert run.sticks == 0 and run.resyncs == 0
 
 
@@ -144,3 +158,21 @@ def test_bad_parameters_and_inputs_are_refused() -> None:
         arm.set_stops((0.5, -1.0, -1.0), (0.4, 1.0, 1.0))
     with pytest.raises(ValueError, match="no NaN"):
         arm.set_stops((math.nan, -1.0, -1.0), (0.4, 1.0, 1.0))
+
+
+def test_the_energy_bounds_catch_a_rate_off_by_1e_9(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The free swing's and the refinement run's energy bounds above, with the
+    arm's rate scaled by 1 + 1e-9: each fails (measured, clean / perturbed, in
+    units of the bound: the swing 1.6e-5 / 8.4, the contacts 0.34 / 3.2: the
+    second bound is DOP853's tolerance, not rounding)."""
+    p = RRRDynamicsParams(
+        joint_damping_n_m_s_per_rad=(0.0, 0.0, 0.0), hand_damping_n_s_per_m=0.0, gravity_m_s2=9.81
+    )
+    monkeypatch.setattr(RRRArmDynamics, "_rhs", _off_by(1e-9))
+    arm = RRRArmDynamics(p, Q0, qd0=(4.0, -6.0, 3.0))
+    arm.advance(0.3)
+    run = trial(1e-10, 1e-12)
+    assert abs(arm.energy_imbalance()) > arm_energy_bound(arm, 1e-10, arm.work_hand)
+    exchanged = abs(run.work_hand) + run.dissipated
+    assert abs(run.energy_imbalance()) > arm_energy_bound(run, 1e-10, exchanged)
+

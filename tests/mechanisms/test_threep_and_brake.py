@@ -10,6 +10,7 @@ import math
 import pytest
 
 from simulation.mechanisms import BilateralJoint, ThreePrismatic, prismatic_params
+from tests.rounding import joint_energy_bound, perturbed_steps
 
 P = prismatic_params()
 MID = -0.5 * (P.lower_face + P.upper_face)
@@ -59,7 +60,7 @@ def test_no_energy_added_and_refinement_unchanged() -> None:
     first = runs[0]
     assert all(a.contacts_lower >= 1 and a.contacts_upper >= 1 for a in first.axes)
     assert first.work_exchanged > 1e-3
-    assert abs(first.energy_injected) < 1e-12 * first.work_exchanged
+    assert abs(first.energy_injected) < joint_energy_bound(first, 1e-12)
     assert first.n_events == runs[1].n_events
     for a, b in zip(first.tip(), runs[1].tip(), strict=True):
         assert a == pytest.approx(b, abs=1e-11)
@@ -123,14 +124,14 @@ def test_brake_holds_past_the_motor_force() -> None:
     assert held.x_carrier - g == pytest.approx(30.0 / P.brake_stiffness, rel=0.02)
     assert held.brake_force() == pytest.approx(-30.0, rel=0.02)
     assert -held.contact_force() == pytest.approx(30.0, rel=0.02)
-    assert abs(held.energy_injected) < 1e-12 * held.work_exchanged
+    assert abs(held.energy_injected) < joint_energy_bound(held, 1e-12)
 
 
 def test_brake_slips_past_its_holding_force_and_the_servo_takes_over() -> None:
     joint = pressed_joint(80.0, brake=True)
     assert joint.brake_slips == 1 and not joint.braked
     assert joint.x_carrier - MID > 0.05  # the servo alone cannot hold 80 N
-    assert abs(joint.energy_injected) < 1e-12 * joint.work_exchanged
+    assert abs(joint.energy_injected) < joint_energy_bound(joint, 1e-12)
 
 
 def test_brake_opens_on_command_and_the_servo_resumes() -> None:
@@ -148,3 +149,25 @@ def test_brake_parameters_are_validated() -> None:
         prismatic_params(brake_hold_force=0.0)
     with pytest.raises(ValueError, match="brake_damping"):
         prismatic_params(brake_damping=-1.0)
+
+
+def _three_axes() -> ThreePrismatic:
+    dev = ThreePrismatic(P)
+    dev.set_targets((MID, MID, MID))
+    drive(dev, 0.8, (0.03, 0.025, 0.15))
+    return dev
+
+
+@pytest.mark.parametrize(
+    "run",
+    [_three_axes, lambda: pressed_joint(30.0, brake=True), lambda: pressed_joint(80.0, brake=True)],
+    ids=["3p", "brake-holds-30N", "brake-slips-80N"],
+)
+def test_the_energy_bounds_catch_a_step_matrix_off_by_1e_9(run) -> None:
+    """The energy bounds above, with every step matrix scaled by 1 + 1e-9
+    fails by orders of magnitude (measured, clean / perturbed, in units of the
+    bound: 3P 0.003 / 1,900; the brake holding 30 N 7e-4 / 174; slipping at
+    80 N 0.15 / 19,000)."""
+    with perturbed_steps(1e-9):
+        dev = run()
+    assert abs(dev.energy_injected) > 10.0 * joint_energy_bound(dev, 1e-12)

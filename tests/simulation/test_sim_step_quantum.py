@@ -10,6 +10,7 @@ import pytest
 from simulation.linear import LinearMode
 from simulation.params import WallParams, WorldParams
 from simulation.world import World
+from tests.rounding import FINGER_TERM_J, energy_bound, perturbed_steps
 
 
 def _oscillator(omega_rad_s: float) -> LinearMode:
@@ -62,9 +63,9 @@ def test_on_a_grid_the_quantum_divides_the_debt_stays_below_its_limit() -> None:
         assert abs(mode._debt_s) <= LinearMode.DEBT_LIMIT_S
 
 
-def test_energy_balance_holds_on_an_off_grid_wall() -> None:
-    """A 300 Hz wall interleaved with the 1 kHz operator: step lengths that
-    are not multiples of the quantum; the balance (residual included) closes."""
+def off_grid_wall_world() -> World:
+    """A 300 Hz wall (K 71.42, B 6.5 at 45 deg) pressed 20 -> 60 deg over 0.3 s
+    by the 1 kHz operator, stepped 1 s."""
     params = WorldParams(drum="none", coupled=True, wall=WallParams(45.0, 71.42, 6.5, 300.0))
 
     def intent(t: float) -> tuple[float, float]:
@@ -72,5 +73,25 @@ def test_energy_balance_holds_on_an_off_grid_wall() -> None:
 
     world = World(params, intent, track_energy=True)
     world.advance_to(1.0)
+    return world
+
+
+def test_energy_balance_holds_on_an_off_grid_wall() -> None:
+    """A 300 Hz wall interleaved with the 1 kHz operator: step lengths that
+    are not multiples of the quantum; the balance (residual included) closes."""
+    world = off_grid_wall_world()
     assert world.observer.work_exchanged_j > 1e-3
-    assert abs(world.observer.energy_injected_j) < 1e-12 * world.observer.work_exchanged_j * 1e3
+    obs = world.observer
+    bound = energy_bound(1e-9, obs.work_exchanged_j, obs.n_segments + obs.n_events, FINGER_TERM_J)
+    assert abs(obs.energy_injected_j) < bound
+
+
+def test_the_energy_bound_catches_a_step_matrix_off_by_1e_9() -> None:
+    """The off-grid wall's bound above, with every step matrix scaled by
+    1 + 1e-9: it fails (measured, clean / perturbed, in units of the bound:
+    1e-5 / 270)."""
+    with perturbed_steps(1e-9):
+        world = off_grid_wall_world()
+    obs = world.observer
+    bound = energy_bound(1e-9, obs.work_exchanged_j, obs.n_segments + obs.n_events, FINGER_TERM_J)
+    assert abs(obs.energy_injected_j) > 10.0 * bound

@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from simulation.linear import LinearMode, compile_affine, discretise
 from simulation.params import DrumParams, FingerParams, WallParams, WorldParams, deg_to_m
 from simulation.world import World, build_mode
+from tests.rounding import energy_bound, perturbed_steps
 
 R = 0.08  # restated on purpose (shared.spec.DEVICE.fingertip_radius_m): tests own their numbers
 
@@ -74,6 +75,13 @@ def energy_tol(world: World) -> float:
 @example(k=1e6, b=1e4, m=1e-4, h=1e-3, contact=True, kind="servo")
 @example(k=0.0, b=0.0, m=1e-4, h=1.0 / 11.0, contact=True, kind="free")
 def test_one_step_of_2h_equals_two_of_h(k, b, m, h, contact, kind) -> None:
+    one, two, scale = two_ways(k, b, m, h, contact, kind)
+    assert np.all(np.isfinite(one))
+    assert np.max(np.abs(one - two)) <= energy_bound(1e-10, scale, 2, scale)
+
+
+def two_ways(k, b, m, h, contact, kind):
+    """A mode's state after 2h in one step and in two, and their scale."""
     finger = FingerParams(thimble_mass_kg=m, bone_mass_kg=max(m, 1e-4))
     drum = DrumParams(contact_stiffness_n_per_m=k, contact_damping_n_s_per_m=b)
     mode = build_mode(finger, drum, False, contact, kind)
@@ -81,9 +89,16 @@ def test_one_step_of_2h_equals_two_of_h(k, b, m, h, contact, kind) -> None:
     u = (1.0, -2.0, 3.0)
     one = np.array(mode.state_at(s0, u, 2 * h))
     two = np.array(mode.state_at(mode.state_at(s0, u, h), u, h))
-    assert np.all(np.isfinite(one))
-    scale = np.max(np.abs(one)) + np.max(np.abs(s0)) + 1.0
-    assert np.max(np.abs(one - two)) <= 1e-10 * scale
+    return one, two, np.max(np.abs(one)) + np.max(np.abs(s0)) + 1.0
+
+
+@pytest.mark.parametrize("kind", ["fixed", "free", "servo"])
+def test_the_residual_bound_catches_a_step_matrix_off_by_1e_9(kind: str) -> None:
+    """The bound above, with every step matrix scaled by 1 + 1e-9: it fails
+    (measured in units of the bound, clean / perturbed: 6e-6 / 2.4 at worst)."""
+    with perturbed_steps(1e-9):
+        one, two, scale = two_ways(1e4, 10.0, 0.01, 1e-3, True, kind)
+    assert np.max(np.abs(one - two)) > energy_bound(1e-10, scale, 2, scale)
 
 
 def test_compiled_step_matches_matrix_product() -> None:
