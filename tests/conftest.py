@@ -45,9 +45,37 @@ def pytest_addoption(parser: pytest.Parser) -> None:
         help="also run the soak tests (a bounded 60 s run of the whole system): a benchmark's "
         "length, so ./run test skips them; ./run bench e2e_soak runs them",
     )
+    parser.addoption(
+        "--flood-bytes",
+        type=int,
+        default=100_000,
+        help="random bytes each flood test writes into a program (default 100,000: about 2 s "
+        "of flood a run; ./run bench e2e_flood runs them at 1,000,000)",
+    )
+
+
+#: what makes a test real-time: real child programs (these fixtures) or the
+#: folders whose tests run the programs as a user does (the demo, the e2e runs,
+#: the board, the wheel). ``./run test`` runs them alone, one at a time, after
+#: the pure tests have run in parallel: a 1 kHz loop under test keeps the cores
+#: it has always had.
+REALTIME_FIXTURES = frozenset({"spawn", "socat_pair"})
+REALTIME_FOLDERS = frozenset({"demo", "e2e", "firmata", "install"})
+
+
+def is_realtime(item: pytest.Item) -> bool:
+    parts = Path(str(item.fspath)).resolve().relative_to(REPO / "tests").parts
+    return (
+        bool(REALTIME_FIXTURES & set(getattr(item, "fixturenames", ())))
+        or (len(parts) > 1 and parts[0] in REALTIME_FOLDERS)
+        or item.get_closest_marker("integration") is not None
+    )
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        if is_realtime(item):
+            item.add_marker(pytest.mark.realtime)
     if config.getoption("--soak"):
         return
     skip = pytest.mark.skip(reason="a soak: ./run bench e2e_soak (or pytest --soak) runs it")

@@ -1,4 +1,7 @@
-"""1,000,000 random bytes into each program at full pty speed (issue 11, items 2 and 3).
+"""Random bytes into each program at full pty speed (issue 11, items 2 and 3).
+
+100,000 bytes a flood in ``./run test`` (about 2 s of flood a run); ``./run
+bench e2e_flood`` runs the same tests at 1,000,000 (``--flood-bytes``).
 
 A flooding peer (``e2e_flood_peer.py``, a real process that opens the pty
 itself) writes random bytes — every value but STOP — then one STOP:
@@ -25,7 +28,6 @@ import protocol
 pytestmark = pytest.mark.integration
 
 FLOOD = str(Path(__file__).resolve().parent / "e2e_flood_peer.py")
-N = 1_000_000
 VALID_COMMANDS = {str(b) for b in range(256) if not isinstance(protocol.decode_command(b),
                                                                 protocol.Invalid)}  # fmt: skip
 #: the share of byte values invalid as commands (uniform random bytes hit it that often)
@@ -44,8 +46,16 @@ def _haptic_under(socat_pair, spawn, e2e, tmp_path, name: str, *flood: str):
     return e2e.stats_line(hp.lines), json.loads(peer.lines[-1]), e2e.read_rows(log), hp.stderr()
 
 
+@pytest.fixture
+def flood_bytes(request: pytest.FixtureRequest) -> int:
+    n = request.config.getoption("--flood-bytes")
+    assert n >= 10_000, "a flood of under 10,000 bytes measures nothing"
+    return n
+
+
 @pytest.mark.timeout(300)
-def test_haptic_pc_under_a_million_random_bytes(socat_pair, spawn, e2e, tmp_path) -> None:
+def test_haptic_pc_under_random_bytes(socat_pair, spawn, e2e, tmp_path, flood_bytes) -> None:
+    N = flood_bytes
     quiet, _, _, _ = _haptic_under(
         socat_pair, spawn, e2e, tmp_path, "quiet", "--bytes", "0", "--hold", "4"
     )
@@ -55,12 +65,15 @@ def test_haptic_pc_under_a_million_random_bytes(socat_pair, spawn, e2e, tmp_path
         stats, sent, rows, err = _haptic_under(
             socat_pair, spawn, e2e, tmp_path, chunks, "--bytes", str(N), "--chunks", chunks
         )
-        # the STOP after a million bytes ends the run, however the bytes were grouped
+        # the STOP after the flood ends the run, however the bytes were grouped
         assert stats["reason"] == "the display machine sent STOP" and stats["exit_code"] == 0
         assert sent["sent"] == N
         # every invalid byte counted; the bound deferred bytes, it never dropped any
         assert stats["invalid_bytes"] == sent["invalid"]
-        assert abs(sent["invalid"] / N - INVALID_SHARE) < 0.005  # binomial sd: 0.0005
+        # within 4 binomial sd of the byte map's share (0.0058 at 100,000 bytes, 0.0018 at
+        # a million; two codes more or fewer move it by 0.008)
+        sd = (INVALID_SHARE * (1 - INVALID_SHARE) / N) ** 0.5
+        assert abs(sent["invalid"] / N - INVALID_SHARE) < 4 * sd
         assert stats["link"]["deferred_bytes"] > 0 and stats["link"]["stop_runs"] == 1
         # only valid commands ever reach the controller
         assert set(rows.cols["cmd_byte"]) - {""} <= VALID_COMMANDS
@@ -75,7 +88,8 @@ def test_haptic_pc_under_a_million_random_bytes(socat_pair, spawn, e2e, tmp_path
 
 
 @pytest.mark.timeout(300)
-def test_vr_pc_under_a_million_random_bytes(socat_pair, spawn, e2e, tmp_path) -> None:
+def test_vr_pc_under_random_bytes(socat_pair, spawn, e2e, tmp_path, flood_bytes) -> None:
+    N = flood_bytes
     a, b = socat_pair
     counts = {}
     for chunks in ("stream", "random"):
