@@ -14,6 +14,10 @@ is acted on when it would have arrived. As on the Arduino, the firmware's loop
 blocks while its 64-byte transmit buffer is full, so a sampling interval the
 wire cannot carry slows the samples down instead of queueing them forever.
 
+On start it sends what StandardFirmata's ``setup()`` sends unasked: the
+protocol version and the firmware report (a host that opens the port later
+loses them to pyserial's flush on open and asks, as pyfirmata2 does).
+
 Prints ``READY port=... baud=... pace=...`` on stdout once the port is open;
 logs to stderr; with ``--status FILE`` writes the pins and the world as JSON
 (at most every 50 ms while they change, and at exit). Exit codes: 0 stopped
@@ -38,6 +42,8 @@ import signal
 import sys
 import time
 from pathlib import Path
+
+from .board import startup_messages
 
 EXIT_OK, EXIT_USAGE, EXIT_PORT = 0, 2, 3
 TX_BUFFER_BYTES = 64  # the ATmega328's HardwareSerial transmit buffer
@@ -216,6 +222,8 @@ class Emulator:
         clock = time.monotonic
         interval = lambda: self.board.sampling_interval_ms / 1e3  # noqa: E731
         chatter_at = clock()
+        if self.args.fault != "garbage":  # StandardFirmata's setup(): version, then firmware
+            self.send(startup_messages(), chatter_at)
         while not self.stop:
             now = clock()
             while self.tx and self.tx[0][0] <= now:

@@ -11,6 +11,8 @@ pulse) are read from the state. Times and pacing are the caller's.
 What is answered, as StandardFirmata 2.5 does (Uno: 20 pins, D0/D1 are the
 serial port, A0..A5 are pins 14..19, PWM on 3, 5, 6, 9, 10, 11, I2C on 18, 19):
 
+* on start, unasked (StandardFirmata's ``setup()``): ``F9 02 05`` and the
+  firmware report below (:func:`startup_messages`);
 * 0xF9 REPORT_VERSION query -> ``F9 02 05``;
 * sysex 0x79 REPORT_FIRMWARE -> version and "StandardFirmata.ino" (14-bit chars);
 * sysex 0x6B CAPABILITY_QUERY -> 0x6C: per pin INPUT 1, PULLUP 1, OUTPUT 1,
@@ -94,6 +96,25 @@ _DATA_BYTES = {
 def two_bytes(value: int) -> bytes:
     """``value`` (0..16383) as Firmata's 7-bit LSB, 7-bit MSB."""
     return bytes([value & 0x7F, (value >> 7) & 0x7F])
+
+
+def version_report() -> bytes:
+    """REPORT_VERSION: the protocol's major and minor version."""
+    return bytes([REPORT_VERSION, *PROTOCOL_VERSION])
+
+
+def firmware_report() -> bytes:
+    """The REPORT_FIRMWARE sysex: the firmware's version and its name in 14-bit chars."""
+    name = b"".join(two_bytes(ord(c)) for c in FIRMWARE_NAME)
+    return bytes([START_SYSEX, REPORT_FIRMWARE, *FIRMWARE_VERSION]) + name + bytes([END_SYSEX])
+
+
+def startup_messages() -> bytes:
+    """What StandardFirmata sends unasked when it starts: its ``setup()`` calls
+    ``Firmata.begin()``, which sends the protocol version, then the firmware
+    report (an auto-reset board starts, and sends them, when its host opens the
+    port)."""
+    return version_report() + firmware_report()
 
 
 def _is_digital(pin: int) -> bool:
@@ -224,7 +245,7 @@ class EmulatedBoard:
     def _on_message(self, cmd: int, d: list[int]) -> bytes:
         self.received += 1
         if cmd == REPORT_VERSION:
-            return bytes([REPORT_VERSION, *PROTOCOL_VERSION])
+            return version_report()
         if cmd == SYSTEM_RESET:
             self.reset()
             self.writes += 1
@@ -271,10 +292,7 @@ class EmulatedBoard:
         cmd, args = d[0], d[1:]
         self.received += 1
         if cmd == REPORT_FIRMWARE:
-            name = b"".join(two_bytes(ord(c)) for c in FIRMWARE_NAME)
-            return bytes([START_SYSEX, REPORT_FIRMWARE, *FIRMWARE_VERSION]) + name + bytes(
-                [END_SYSEX]
-            )
+            return firmware_report()
         if cmd == CAPABILITY_QUERY:
             body = bytearray([START_SYSEX, CAPABILITY_RESPONSE])
             for pin in range(self.pins):

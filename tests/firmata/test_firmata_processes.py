@@ -293,3 +293,35 @@ def test_a_late_reader_is_not_a_silent_board(spawn, socat_pair, tmp_path) -> Non
     finally:
         dev.close()
     final_status(emu, status)
+
+
+def test_the_board_says_its_version_and_firmware_unasked(socat_pair, spawn, tmp_path) -> None:
+    """As StandardFirmata's setup() does: a host listening when the board starts (an
+    auto-reset board starts when its host opens the port) sees the protocol version and
+    the firmware report within 1 s without asking. The client is the pty itself (raw
+    mode, os.read): nothing of pyfirmata2's or ours, and it writes nothing."""
+    import os
+    import tty
+
+    host, board_end = socat_pair
+    fd = os.open(host, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+    try:
+        tty.setraw(fd)
+        child, _ = start_board(spawn, board_end, tmp_path)
+        got = bytearray()
+        deadline = time.monotonic() + 1.0
+        want_name = "StandardFirmata.ino"
+        while time.monotonic() < deadline and want_name.encode() not in bytes(got[7::2]):
+            try:
+                got += os.read(fd, 256)
+            except BlockingIOError:
+                time.sleep(0.005)
+    finally:
+        os.close(fd)
+    assert got[:3] == bytes([0xF9, 2, 5]), got.hex(" ")  # REPORT_VERSION 2.5
+    sysex = got[3 : got.index(0xF7) + 1]
+    assert sysex[:4] == bytes([0xF0, 0x79, 2, 5]), got.hex(" ")  # REPORT_FIRMWARE 2.5
+    name = "".join(chr(lo | hi << 7) for lo, hi in zip(sysex[4:-1:2], sysex[5:-1:2], strict=True))
+    assert name == want_name
+    child.signal(signal.SIGTERM)
+    assert child.wait(30) == 0, child.stderr()
