@@ -38,6 +38,7 @@ import numpy as np
 
 from demo.mechanism_summary import SETTLE_WINDOW_S, signed_distances_m, tip_metrics
 from demo.readout import CLEAR_LINE, summary_table, terminal_width
+from shared.extras import install_hint
 
 __all__ = ["MECHANISM_ROWS", "MechanismLog", "format_mechanism_table", "read_mechanism_columns"]
 
@@ -267,7 +268,7 @@ class MechanismRunMixin:
             matplotlib.use("Agg")
             import matplotlib.pyplot as plt
         except ImportError as exc:
-            return f"no plot: matplotlib is not installed ({exc}); pip install '.[experiments]'"
+            return f"no plot: matplotlib is not installed ({exc}); {install_hint('experiments')}"
         from experiments.palette import REAL_WALL, controller_colour
 
         t = log.t_s - log.t_s[0]

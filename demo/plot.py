@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from demo.summary import CycleTrace
+from shared.extras import install_hint
 
 __all__ = ["PlotUnavailable", "plot_cycle_trace"]
 
@@ -43,7 +44,7 @@ def plot_cycle_trace(
         import matplotlib.pyplot as plt
     except ImportError as exc:
         raise PlotUnavailable(
-            f"no plot: matplotlib is not installed ({exc}); pip install '.[experiments]'"
+            f"no plot: matplotlib is not installed ({exc}); {install_hint('experiments')}"
         ) from None
     from experiments.palette import REAL_WALL, controller_colour, controller_label
 

@@ -16,6 +16,9 @@ pin_blas_threads()
 
 import argparse  # noqa: E402
 import importlib  # noqa: E402
+import sys  # noqa: E402
+
+from shared.extras import missing_extra  # noqa: E402
 
 #: subcommand -> (module, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
@@ -29,6 +32,17 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 
 
 def main(argv: list[str] | None = None) -> int:
+    try:
+        return _main(argv)
+    except ImportError as exc:  # an extra's library, at --help or at run time
+        line = missing_extra(exc)
+        if line is None:
+            raise
+        print(f"python -m experiments: {line}", file=sys.stderr)
+        return 2
+
+
+def _main(argv: list[str] | None) -> int:
     parser = argparse.ArgumentParser(prog="python -m experiments")
     sub = parser.add_subparsers(dest="command", required=True)
     for name, (module_name, help_text) in SUBCOMMANDS.items():

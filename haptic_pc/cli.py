@@ -91,7 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
         ),
         epilog=(
             "examples:\n"
-            "  tools/socat_pair.sh /tmp/ttyA /tmp/ttyB &   # a virtual null-modem cable\n"
+            "  decaff-cable /tmp/ttyA /tmp/ttyB &   # a virtual null-modem cable (socat)\n"
             "  vr-pc --port /tmp/ttyB ... &\n"
             "  haptic-pc --port /tmp/ttyA --controller decaff-a --operator grasp --seconds 10 "
             "--log run.csv\n"

@@ -336,8 +336,9 @@ def _explain_open_failure(port: str, exc: BaseException) -> str:
     text = str(exc)
     if "No such file" in text or ("could not open port" in text and "2]" in text):
         hint = (
-            "the port does not exist. For a virtual pair start "
-            "`tools/socat_pair.sh A B` and pass one of the printed paths; for a "
+            "the port does not exist. For a virtual pair start `decaff-cable A B` "
+            "(in a clone also `tools/socat_pair.sh A B`) and pass one of the printed "
+            "paths; for a "
             "USB adapter check `ls /dev/ttyUSB* /dev/ttyS*`"
         )
     elif "busy" in text.lower() or "exclusive" in text.lower() or "Resource temporarily" in text:

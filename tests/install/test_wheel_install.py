@@ -148,6 +148,38 @@ def _socat_tool(installed: Installed) -> Path:
     return found[0]
 
 
+def _without_socat(tmp_path: Path) -> dict[str, str]:
+    """The environment with a PATH that has bash and python but no socat."""
+    bare = tmp_path / "bare-bin"
+    bare.mkdir()
+    for tool in ("bash", "env"):
+        os.symlink(shutil.which(tool), bare / tool)
+    return {**_env(), "PATH": str(bare)}
+
+
+def test_the_cable_command_names_socat_when_it_is_missing(
+    installed: Installed, tmp_path: Path
+) -> None:
+    done = subprocess.run(
+        [str(installed.bin / "decaff-cable"), str(tmp_path / "a"), str(tmp_path / "b")],
+        cwd=tmp_path, env=_without_socat(tmp_path), capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert done.returncode == 127
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "apt-get install socat" in lines[0], done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_an_extra_that_is_missing_is_named_in_one_line(installed: Installed) -> None:
+    done = subprocess.run(
+        [str(installed.python), "-m", "experiments", "--help"],
+        cwd=installed.venv, env=_env(), capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "decaff[experiments]" in lines[0], done.stderr
+
+
 def test_both_programs_over_a_socat_pair(installed: Installed, tmp_path: Path) -> None:
     work = tmp_path / "user"
     work.mkdir()
@@ -155,7 +187,8 @@ def test_both_programs_over_a_socat_pair(installed: Installed, tmp_path: Path) -
     a, b = str(tmp_path / "vr.tty"), str(tmp_path / "haptic.tty")
     procs: list[_Proc] = []
     try:
-        socat = _Proc(["bash", str(_socat_tool(installed)), a, b], work, "socat")
+        socat = _Proc([str(installed.bin / "decaff-cable"), a, b], work, "socat")
+        assert _socat_tool(installed).is_file()
         procs.append(socat)
         socat.wait_line("PAIR ")
         # a bundled scene by name: found from the installed package, not a checkout
