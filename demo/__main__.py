@@ -75,6 +75,17 @@ class DemoError(RuntimeError):
     pass
 
 
+class DefaultOnceFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Each flag's default once: appended only where the help does not say it
+    already, and never for a flag that has none (None, False)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if "default" in text or action.default in (None, False, argparse.SUPPRESS):
+            return text
+        return super()._get_help_string(action)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="./run demo",
@@ -82,7 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
             "The DECAFF system end to end: haptic-pc (simulated device, scripted operator) "
             "and vr-pc over a socat pty pair, with a live readout and a summary."
         ),
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=DefaultOnceFormatter,
     )
     p.add_argument("--controller", choices=CONTROLLERS, default="decaff-a")
     p.add_argument("--compare", action="store_true", help="run " + ", ".join(COMPARE) + " in turn")

@@ -133,7 +133,8 @@ def build_parser() -> argparse.ArgumentParser:
     dev.add_argument(
         "--device",
         default="simulated",
-        help="device backend: simulated (default), replay, or a registered name",
+        help="device backend: simulated (default), replay (a cycle log played back), "
+        "firmata (an Arduino running StandardFirmata: --board, --pin-map), or a registered name",
     )
     dev.add_argument("--replay-log", metavar="FILE", help="the CSV log the replay backend plays")
     dev.add_argument(
