@@ -4,6 +4,7 @@ Sections (each a module with ``build(out_dir, *, quick, sweep_options) -> dict``
 returning ``title``, ``markdown``, ``figures`` and ``data``):
 
 * ``chapter2``  — figures 2.4-2.11, force-time curves of finger contact;
+* ``chapter2_energy`` — the force and energy ledger of one contact (eqs. 2.8-2.26);
 * ``chapter4``  — the factorial study with simulated subjects, its statistics
   and the forced choice, our numbers beside the source's;
 * ``statistics`` — the source's own published effects run through our
@@ -42,6 +43,7 @@ from .sweep import add_sweep_arguments, sweep_options_from_args
 
 SECTIONS: dict[str, str] = {
     "chapter2": "experiments.report_chapter2",
+    "chapter2_energy": "experiments.report_chapter2_energy",
     "chapter4": "experiments.report_chapter4",
     "statistics": "experiments.report_statistics",
     "accuracy": "experiments.accuracy",
