@@ -31,7 +31,7 @@ bisection) and t2 (the settle criterion of :func:`settle_index`):
 The integrals are Gauss-Legendre quadrature of the exact states (the world
 advanced to each node through its public API): pieces of at most 0.25 ms
 between the 1 kHz breakpoints, 8 nodes each, every located switching event
-(contact onset or loss, servo saturation) bracketed by bisection to 1e-14 s
+(contact onset or loss, servo saturation) bracketed by bisection to 1e-13 s
 so no piece holds a kink. The residual is the quadrature's and the stepper's
 error together; it is judged against ``exchanged_j``, the sum of the terms'
 magnitudes.
@@ -85,13 +85,20 @@ CONTROLLERS = ("traditional", "decaff-a", "decaff-b")
 EXCHANGE_HZ = (11.0, 29.0, 100.0)
 SPEEDS_DEG_S = (50.0, 100.0, 200.0, 400.0, 800.0)
 QUICK_SPEEDS_DEG_S = (50.0, 200.0, 800.0)
+#: The settled-penetration family: no traditional press at 11-100 Hz settles on a
+#: rigid wall (its sampled, delayed force saturates and throws the finger out), so
+#: eq. 2.17's settled x_s(t2) is measured on the simulation's sampled wall at 1 kHz,
+#: where it settles, over stiffnesses that spread x_s(t2) over a decade.
+SAMPLED_WALL_HZ = 1000.0
+SAMPLED_WALL_STIFFNESS_N_PER_M = (500.0, 1000.0, 2000.0, 7142.0)
+SAMPLED_WALL_DAMPING_N_S_PER_M = 10.0
 #: Gauss-Legendre nodes per piece and the longest piece (s): 8 nodes on
 #: 0.25 ms integrate the contact's fastest mode (|lambda| ~ 4.7e3 /s, twice that in
 #: a quadratic integrand) to ~1e-17 relative.
 GL_NODES = 8
 PIECE_S = 1e-3
 #: a located switching event is bracketed to this width (s).
-EVENT_BRACKET_S = 1e-14
+EVENT_BRACKET_S = 1e-13
 LEDGER_TERMS = (
     "ke_t1_j",
     "work_operator_j",
@@ -292,26 +299,39 @@ class ContactLedger:
                 hi = good = mid
             else:
                 lo = mid
-        w.set_state(start)
-        if lo > a:
-            self._piece_clean(lo)
+        # the event finder may refuse a step ending a sliver before the event: back
+        # the clean end off by a bracket at a time until it is accepted
+        for attempt in range(8):
+            w.set_state(start)
+            try:
+                parts = self._clean_parts(lo) if lo > a else []
+                break
+            except ValueError:
+                lo = max(a, lo - EVENT_BRACKET_S * 4**attempt)
+        else:  # pragma: no cover - never seen
+            raise RuntimeError(f"cannot step to the event at {lo!r} s")
+        for r, dt in parts:
+            self._add(r, dt)
         r0 = self._rates()
         w.set_state(start)
         w.advance_to(good)
         r1 = self._rates()
         self._add([(p + q) / 2 for p, q in zip(r0, r1, strict=True)], good - lo)
         self.events += 1
+        self.pieces += 1
 
-    def _piece_clean(self, b: float) -> None:
-        """Integrate [t, b], known to hold no switching event."""
+    def _clean_parts(self, b: float) -> list[tuple[tuple, float]]:
+        """Advance through [t, b] (known to hold no switching event), returning the
+        quadrature's (rates, weight) pairs; nothing is added until it succeeds."""
         w = self.world
         a = w.t_s
         h = b - a
+        parts = []
         for x, wt in zip(self._nodes, self._weights, strict=True):
             w.advance_to(a + x * h)
-            self._add(self._rates(), wt * h)
+            parts.append((self._rates(), wt * h))
         w.advance_to(b)
-        self.pieces += 1
+        return parts
 
     def snapshot(self) -> dict[str, float]:
         """The ledger from t1 to now: every term, the residual and the scale (J)."""
@@ -362,6 +382,10 @@ class Press:
     press_deg: float = 15.0
     #: simulated time after t1 (s): the settle search's horizon
     hold_s: float = 0.5
+    #: "lockstep" (the controller with vr_pc over the wire) or, for traditional
+    #: only, "sampled_wall": the simulation's sampled wall F = K x + B x' pushing
+    #: the coupled finger directly at S Hz (no wire, no PWM: eq. 2.10's wall)
+    rig: str = "lockstep"
 
     def __post_init__(self) -> None:
         for name in ("exchange_hz", "speed_deg_s", "stiffness_n_per_m", "hold_s"):
@@ -376,6 +400,10 @@ class Press:
             raise ValueError("a press starts before the surface and aims past it")
         if self.controller not in ("real", *CONTROLLERS):
             raise ValueError(f"controller must be real or one of {', '.join(CONTROLLERS)}")
+        if self.rig not in ("lockstep", "sampled_wall"):
+            raise ValueError(f"rig must be lockstep or sampled_wall, got {self.rig!r}")
+        if self.rig == "sampled_wall" and self.controller != "traditional":
+            raise ValueError("the sampled_wall rig is the traditional method's wall")
 
     @property
     def seconds(self) -> float:
@@ -450,6 +478,14 @@ def _real_world(p: Press, intent: Callable) -> World:
     return World(params, intent)
 
 
+def _sampled_wall_world(p: Press, intent: Callable) -> World:
+    from simulation.params import WallParams
+
+    wall = WallParams(p.surface_deg, p.stiffness_n_per_m, p.damping_n_s_per_m, p.exchange_hz)
+    params = WorldParams(drum=DrumBody.NONE, coupled=True, wall=wall, initial_deg=p.start_deg)
+    return World(params, intent)
+
+
 def _operator(p: Press):
     from haptic_pc.simulated import make_operator
 
@@ -493,8 +529,11 @@ def run_press(p: Press) -> PressResult:
     states: list[tuple] = []
     hand: list[float] = []
 
+    direct = p.controller == "real" or p.rig == "sampled_wall"
     if p.controller == "real":
-        world = _real_world(p, op.intent_m(WorldParams().finger.radius_m))
+        world = _real_world(p, op.intent_m(radius))
+    elif p.rig == "sampled_wall":
+        world = _sampled_wall_world(p, op.intent_m(radius))
     else:
         from lockstep import build_simulated
         from lockstep.runner import run_lockstep
@@ -521,7 +560,7 @@ def run_press(p: Press) -> PressResult:
         hand.append(ledger._rates()[4])
 
     n = int(round(p.seconds * 1000.0))
-    if p.controller == "real":
+    if direct:
         for k in range(n):
             ledger.advance(k / 1000.0)
             record()
@@ -563,6 +602,18 @@ def grid(quick: bool) -> list[Press]:
         for s in EXCHANGE_HZ:
             for v in speeds:
                 out.append(Press(ctl, s, v, damping_n_s_per_m=damping_for(s)))
+    for k in SAMPLED_WALL_STIFFNESS_N_PER_M:
+        for v in speeds:
+            out.append(
+                Press(
+                    "traditional",
+                    SAMPLED_WALL_HZ,
+                    v,
+                    stiffness_n_per_m=k,
+                    damping_n_s_per_m=SAMPLED_WALL_DAMPING_N_S_PER_M,
+                    rig="sampled_wall",
+                )
+            )
     return out
 
 
@@ -633,10 +684,12 @@ def magnification(terms: dict[str, float], bone_mass_kg: float, eps: float) -> d
 def row(r: PressResult, real: PressResult) -> dict[str, object]:
     """One data row: the press against the real wall on the same press."""
     p = r.press
-    kf = 200.0
+    finger = WorldParams().finger
+    kf, bf = finger.pad_stiffness_n_per_m, finger.pad_damping_n_s_per_m
     xs, xf, v1 = r.x_s_m, real.x_f_m, r.v_t1_m_s
     return {
         "controller": p.controller,
+        "rig": "real wall" if p.controller == "real" else p.rig,
         "exchange_hz": p.exchange_hz,
         "speed_deg_s": p.speed_deg_s,
         "stiffness_n_per_m": p.stiffness_n_per_m,
@@ -651,11 +704,18 @@ def row(r: PressResult, real: PressResult) -> dict[str, object]:
         "force_error_predicted_n": kf * xs,
         "energy_j": r.energy_j,
         "energy_error_j": r.energy_j - real.energy_j,
-        "energy_error_predicted_j": kf * xs * xf + 0.5 * kf * xs * xs + 0.5 * 6.0 * v1 * xs,
+        "ke_error_t1_j": r.ledger["ke_t1_j"] - real.ledger["ke_t1_j"],
+        "energy_error_predicted_j": kf * xs * xf + 0.5 * kf * xs * xs + 0.5 * bf * v1 * xs,
         "ledger_residual_j": r.ledger["ledger_residual_j"],
         "exchanged_j": r.ledger["exchanged_j"],
         "ledger": {k: r.ledger[k] for k in LEDGER_TERMS},
     }
 
 
+__all__ += [
+    "SAMPLED_WALL_DAMPING_N_S_PER_M",
+    "SAMPLED_WALL_HZ",
+    "SAMPLED_WALL_STIFFNESS_N_PER_M",
+    "STOP_TOLERANCE_DEG",
+]
 __all__ += ["QUICK_SPEEDS_DEG_S", "SETTLE_A_M_S2", "SETTLE_V_M_S", "SETTLE_WINDOW_S", "row"]

@@ -7,6 +7,10 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from simulation.params import WorldParams
+
 from .chapter2_energy import (
     EXCHANGE_HZ,
     GL_NODES,
@@ -32,7 +36,8 @@ LEDGER_TOLERANCE = 1e-9
 #: the press drawn in the ledger figure (S, speed)
 LEDGER_PRESS = (29.0, 200.0)
 EPS = (-0.2, -0.1, -0.05, 0.05, 0.1, 0.2)
-BONE_MASS_KG = 0.02
+FINGER = WorldParams().finger
+BONE_MASS_KG = FINGER.bone_mass_kg
 
 
 def run_all(quick: bool, progress: bool = True) -> list[PressResult]:
@@ -57,14 +62,16 @@ def analyse(results: list[PressResult]) -> dict[str, Any]:
             d["exchange_hz"] = None
         rows.append(d)
     trad = [d for d in rows if d["controller"] == "traditional"]
-    fit = fit_exponent([d["x_s_m"] for d in trad], [d["energy_error_j"] for d in trad])
+    # eq. 2.17 is for a settled press inside the wall: fit those
+    fitted = [d for d in trad if d["settled"] and d["x_s_m"] > 0]
+    fit = fit_exponent([d["x_s_m"] for d in fitted], [d["energy_error_j"] for d in fitted])
     predicted_fit = fit_exponent(
-        [d["x_s_m"] for d in trad], [d["energy_error_predicted_j"] for d in trad]
+        [d["x_s_m"] for d in fitted], [d["energy_error_predicted_j"] for d in fitted]
     )
     within = math.isfinite(fit["exponent"]) and abs(fit["exponent"] - SOURCE_EXPONENT) <= (
         EXPONENT_BAND
     )
-    reasons = _exponent_reasons(trad, fit)
+    reasons = _exponent_reasons(trad, fitted, fit, predicted_fit)
     by_key = {(d["controller"], d["exchange_hz"], d["speed_deg_s"]): d for d in rows}
     versus = []
     for d in rows:
@@ -115,32 +122,63 @@ def analyse(results: list[PressResult]) -> dict[str, Any]:
     }
 
 
-def _exponent_reasons(trad: list[dict], fit: dict) -> list[str]:
+def _exponent_reasons(trad: list[dict], fitted: list[dict], fit: dict, pred: dict) -> list[str]:
     """What the traditional presses measured that the source's eq. 2.17 assumes away."""
-    n = len(trad)
-    settled = sum(bool(d["settled"]) for d in trad)
-    out_of_wall = sum(d["x_s_m"] <= 0 for d in trad)
-    pumped = sum(d["ledger"]["work_actuator_j"] > 0 for d in trad)
-    negative = sum(d["energy_error_j"] < 0 for d in trad)
-    reasons = [
-        f"{settled} of {n} traditional presses settled by t1 + the hold (eq. 2.17 assumes "
-        "x'(t2) = x''(t2) = 0); the others were still moving at the horizon, t2 taken there",
-        f"{out_of_wall} of {n} ended outside the wall (x_s(t2) <= 0: the wall had thrown the "
-        "finger out), so they have no penetration to fit against",
-        f"in {pumped} of {n} the actuator did net positive work on the finger between t1 and t2 "
-        "(the sampled, delayed wall is active): the energy error is work the wall added, "
-        "not work the operator spent",
-        f"{negative} of {n} energy errors are negative (the operator was pushed back, doing "
-        "less work than on the real wall); the fit uses |error|",
-    ]
-    if math.isfinite(fit["exponent"]):
-        reasons.append(
-            f"fit over the {int(fit['n'])} presses with x_s(t2) > 0: exponent "
-            f"{fit['exponent']:.2f} ± {fit['stderr']:.2f}"
+    lock = [d for d in trad if d["rig"] == "lockstep"]
+    n = len(lock)
+    out: list[str] = []
+    if n:
+        settled = sum(bool(d["settled"]) for d in lock)
+        thrown = sum(d["x_s_m"] <= 0 for d in lock)
+        pumped = sum(d["ledger"]["work_actuator_j"] > 0 for d in lock)
+        out.append(
+            f"at S = 11-100 Hz through the wire, {settled} of {n} traditional presses settled "
+            f"(eq. 2.17 assumes x'(t2) = x''(t2) = 0) and {thrown} of {n} ended outside the "
+            f"wall (x_s(t2) <= 0: the saturated, delayed wall threw the finger out); in {pumped} "
+            f"of {n} the actuator did net positive work on the finger: their energy error is "
+            "work the wall added, with no settled penetration to fit it against"
         )
-    else:
-        reasons.append(f"only {int(fit['n'])} presses with x_s(t2) > 0: no fit")
-    return reasons
+    if not fitted:
+        return out + ["no settled traditional press inside the wall: no fit"]
+    xs = np.array([d["x_s_m"] for d in fitted])
+    kf = FINGER.pad_stiffness_n_per_m
+    xf = np.array([d["x_f_m"] for d in fitted])
+    quad = 0.5 * kf * xs**2
+    total = np.array([d["energy_error_predicted_j"] for d in fitted])
+    out.append(
+        f"the fit uses the {len(fitted)} settled presses inside the wall "
+        f"(x_s(t2) {xs.min() * 1e3:.2f}-{xs.max() * 1e3:.2f} mm): exponent "
+        f"{fit['exponent']:.2f} ± {fit['stderr']:.2f}"
+    )
+    out.append(
+        f"eq. 2.17 itself is not quadratic at these penetrations: its x_s² term is "
+        f"{100 * float(np.max(quad / total)):.0f} % of it at most (k_f x_s x_f with x_f = "
+        f"{float(np.median(xf)) * 1e3:.1f} mm and b_f x'(t1) x_s / 2 are linear in x_s); "
+        f"fitted the same way it gives {pred['exponent']:.2f}"
+    )
+    speeds = sorted({d["speed_deg_s"] for d in fitted})
+    per = []
+    for v in speeds:
+        sel = [d for d in fitted if d["speed_deg_s"] == v]
+        f = fit_exponent([d["x_s_m"] for d in sel], [d["energy_error_j"] for d in sel])
+        ke = np.array([d["ke_error_t1_j"] for d in sel])
+        err = np.array([d["energy_error_j"] for d in sel])
+        share = float(np.median(np.abs(ke) / np.maximum(np.abs(err), 1e-300)))
+        per.append(f"{v:g} deg/s: {f['exponent']:.2f} (KE(t1) difference {100 * share:.0f} %)")
+    out.append(
+        "per speed, across stiffness: " + "; ".join(per) + " — the coupled actuator's inertia "
+        "(0.01 kg) rides on the finger, so the kinetic energy it brings to t1 is an error "
+        "that does not depend on x_s and grows with the speed squared"
+    )
+    f_err = np.array([d["force_error_n"] for d in fitted])
+    f_pred = np.array([d["force_error_predicted_n"] for d in fitted])
+    out.append(
+        f"the force error is {float(np.median(f_err / f_pred)):+.2f} x eq. 2.13's k_f x_s: the "
+        "simulated hand is an impedance (100 N/m) behind the pad, not a position source, so "
+        "the wall's compliance in series lowers the settled force where the source's "
+        "kinematic finger (x = x_f + x_s) raises it"
+    )
+    return out
 
 
 # ------------------------------------------------------------------ figures
@@ -311,7 +349,7 @@ def build(out_dir: Path, *, quick: bool = False, sweep_options: Any = None) -> d
         f"{SETTLE_WINDOW_S * 1e3:g} ms; a press that never does has t<sub>2</sub> at the "
         "horizon (*not settled*). The ledger's integrals are Gauss-Legendre quadrature of the "
         f"exact states ({GL_NODES} nodes per {PIECE_S * 1e3:g} ms, every switching event "
-        "bracketed to 1e-14 s); see `docs/chapter2_energy.md`.",
+        "bracketed to 1e-13 s); see `docs/chapter2_energy.md`.",
         "",
         f"**Ledger:** every press balances: the worst residual is {worst:.1e} of the energy "
         f"exchanged (bound {LEDGER_TOLERANCE:g}). **Exponent** of |energy error| against "
