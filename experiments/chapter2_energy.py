@@ -408,7 +408,7 @@ class Press:
     @property
     def seconds(self) -> float:
         """Approach time plus the hold after reaching the surface (s)."""
-        return (self.surface_deg - self.start_deg) / self.speed_deg_s + self.hold_s + 0.05
+        return REST_S + (self.surface_deg - self.start_deg) / self.speed_deg_s + self.hold_s + 0.05
 
 
 @dataclass
@@ -442,6 +442,8 @@ class PressResult:
 SETTLE_WINDOW_S = 0.05
 SETTLE_V_M_S = 2e-3
 SETTLE_A_M_S2 = 0.5
+#: the operator rests this long before the approach (s)
+REST_S = 0.4
 #: how far short of the surface DECAFF's stop may stand and still be the surface (deg)
 STOP_TOLERANCE_DEG = 3.0
 
@@ -487,14 +489,18 @@ def _sampled_wall_world(p: Press, intent: Callable) -> World:
 
 
 def _operator(p: Press):
+    """The press: rest ``REST_S`` at the start (every drum has reached its place: the
+    servo drum starts retracted at 180 deg), then approach at the press's speed."""
     from haptic_pc.simulated import make_operator
+    from simulation.operator import Subject
 
+    rest = Subject(reaction_s=REST_S)  # the nominal hand, not sped up, delayed
     return make_operator(
         "slow",
         start_deg=p.start_deg,
         target_deg=p.surface_deg + p.press_deg,
         speed_deg_s=p.speed_deg_s,
-    )
+    ).with_subject(rest)
 
 
 class _LedgerDevice:

@@ -317,6 +317,13 @@ def _plot_ledger(rows: list[dict], path: Path) -> list[dict]:
 
 
 # ------------------------------------------------------------------ section
+def _wall(d: dict) -> str:
+    if d["controller"] == "real":
+        return "fixed drum"
+    k = f"K {d['stiffness_n_per_m']:g}, B {d['damping_n_s_per_m']:g}"
+    return f"sampled wall, {k}" if d["rig"] == "sampled_wall" else f"lockstep, {k}"
+
+
 def _hz(v: float | None) -> str:
     return "—" if v is None else f"{v:g}"
 
@@ -366,14 +373,15 @@ def build(out_dir: Path, *, quick: bool = False, sweep_options: Any = None) -> d
         md += ["Why the traditional exponent is not the source's 2 (measured):", ""]
         md += [f"* {r}" for r in fit["reasons"]] + [""]
     md += [
-        "| controller | S (Hz) | speed (°/s) | settled | x<sub>s</sub>(t<sub>2</sub>) (mm) | "
+        "| controller | wall | S (Hz) | speed (°/s) | settled | "
+        "x<sub>s</sub>(t<sub>2</sub>) (mm) | "
         "force error (N) | k<sub>f</sub> x<sub>s</sub> (N) | energy error (mJ) | "
         "eq. 2.17 (mJ) | actuator work (mJ) | residual / exchanged |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for d in rows:
         md.append(
-            f"| {d['controller']} | {_hz(d['exchange_hz'])} "
+            f"| {d['controller']} | {_wall(d)} | {_hz(d['exchange_hz'])} "
             f"| {d['speed_deg_s']:g} | {'yes' if d['settled'] else 'no'} | "
             f"{_fmt(d['x_s_m'], 1e3)} | {d['force_error_n']:+.3f} | "
             f"{d['force_error_predicted_n']:+.3f} | {_fmt(d['energy_error_j'], 1e3)} | "
@@ -392,8 +400,9 @@ def build(out_dir: Path, *, quick: bool = False, sweep_options: Any = None) -> d
         "is magnified into a large relative error of the energy:",
         "",
         "| speed (°/s) | I (mN s) | B (mN s) | K (mN s) | I+B+K − mΔv (N s) | "
-        "ΔE/E for ε = +10 % of I / B / K | of which quadratic (I) |",
-        "|---|---|---|---|---|---|---|",
+        "(I+B+K)²/2m vs ½mv(t1)² (mJ) | ΔE/E for ε = +10 % of I / B / K | "
+        "of which quadratic (I) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for g in data["lagrangian"]:
         p10 = next(p for p in g["perturbations"] if p["I"]["eps"] == 0.1)
@@ -401,6 +410,7 @@ def build(out_dir: Path, *, quick: bool = False, sweep_options: Any = None) -> d
         md.append(
             f"| {g['speed_deg_s']:g} | {g['I'] * 1e3:.3f} | {g['B'] * 1e3:.3f} | "
             f"{g['K'] * 1e3:.3f} | {g['momentum_residual_n_s']:.1e} | "
+            f"{g['energy_j'] * 1e3:.4f} vs {g['ke_bone_t1_j'] * 1e3:.4f} | "
             + " / ".join(f"{p10[t]['delta_energy_j'] / e0:+.2f}" for t in ("I", "B", "K"))
             + f" | {p10['I']['quadratic_j'] / e0:+.2f} |"
         )
