@@ -188,27 +188,30 @@ def _plot_energy(rows: list[dict], fit: dict, path: Path) -> None:
 
     from .palette import controller_colour, controller_label
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    fig, ax = plt.subplots(figsize=(7.0, 5.0))
+    groups = (
+        ("lockstep", True, "o", ""),
+        ("lockstep", False, "s", ", x_s < 0 (short of / thrown out of the wall)"),
+        ("sampled_wall", True, "^", ", 1 kHz sampled wall (K 500-7142)"),
+    )
     for ctl in ("traditional", "decaff-a", "decaff-b"):
-        sel = [d for d in rows if d["controller"] == ctl]
-        if not sel:
-            continue
         c = controller_colour(ctl)
-        for inside in (True, False):
-            pts = [d for d in sel if (d["x_s_m"] > 0) == inside]
+        for rig, inside, marker, what in groups:
+            pts = [
+                d
+                for d in rows
+                if d["controller"] == ctl and d["rig"] == rig and (d["x_s_m"] > 0) == inside
+            ]
             if not pts:
                 continue
-            x = [abs(d["x_s_m"]) * 1e3 for d in pts]
-            y = [max(abs(d["energy_error_j"]), 1e-12) * 1e3 for d in pts]
             ax.scatter(
-                x,
-                y,
-                s=[28 if d["settled"] else 40 for d in pts],
-                facecolors=c if inside else "none",
+                [abs(d["x_s_m"]) * 1e3 for d in pts],
+                [max(abs(d["energy_error_j"]), 1e-12) * 1e3 for d in pts],
+                s=36,
+                facecolors=[c if d["settled"] else "none" for d in pts],
                 edgecolors=c,
-                marker="o" if inside else "s",
-                label=f"{controller_label(ctl)}"
-                + ("" if inside else " (x_s < 0: stopped short / thrown out; |x_s|)"),
+                marker=marker,
+                label=f"{controller_label(ctl)}{what}",
             )
     xs = [abs(d["x_s_m"]) * 1e3 for d in rows if d["controller"] != "real" and d["x_s_m"] != 0]
     if xs and math.isfinite(fit.get("coefficient", math.nan)):
@@ -229,7 +232,10 @@ def _plot_energy(rows: list[dict], fit: dict, path: Path) -> None:
     ax.set_yscale("log")
     ax.set_xlabel("|x_s(t2)|, penetration past the surface at t2 (mm)")
     ax.set_ylabel("|energy error| against the real wall (mJ)")
-    ax.set_title("Energy error against penetration (open: not settled by the horizon)", fontsize=9)
+    ax.set_title(
+        "Energy error against penetration x_s(t2) (filled: settled; open: not)",
+        fontsize=9,
+    )
     ax.legend(fontsize=7, loc="best")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -270,47 +276,40 @@ def _plot_ledger(rows: list[dict], path: Path) -> list[dict]:
         "#F0E442",
         "#999999",
     ]
-    fig, ax = plt.subplots(figsize=(7.2, 4.6))
-    labels = []
-    for i, d in enumerate(picks):
+    fig, axes = plt.subplots(1, len(picks), figsize=(2.3 * len(picks) + 1.0, 4.4))
+    axes = np.atleast_1d(axes)
+    names = [k for k, _ in inflow + outflow]
+    handles: dict[str, object] = {}
+    for ax, d in zip(axes, picks, strict=True):
         led = d["ledger"]
         # a negative inflow is an outflow and vice versa: each goes on the side it adds to
-        ins = [(lab, led[k]) for k, lab in inflow if led[k] > 0]
-        ins += [(lab, -led[k]) for k, lab in outflow if led[k] < 0]
-        outs = [(lab, led[k]) for k, lab in outflow if led[k] > 0]
-        outs += [(f"{lab} (negative)", -led[k]) for k, lab in inflow if led[k] < 0]
-        for side, items in ((-0.2, ins), (0.2, outs)):
+        ins = [(k, lab, led[k], False) for k, lab in inflow if led[k] > 0]
+        ins += [(k, lab, -led[k], True) for k, lab in outflow if led[k] < 0]
+        outs = [(k, lab, led[k], False) for k, lab in outflow if led[k] > 0]
+        outs += [(k, lab, -led[k], True) for k, lab in inflow if led[k] < 0]
+        for x, items in ((0, ins), (1, outs)):
             bottom = 0.0
-            for lab, val in items:
-                base = lab.replace(" (negative)", "")
-                idx = [n for _, n in inflow + outflow].index(base)
-                ax.bar(
-                    i + side,
+            for key, lab, val, negative in items:
+                bar = ax.bar(
+                    x,
                     val * 1e3,
-                    0.36,
+                    0.7,
                     bottom=bottom,
-                    color=colours[idx],
-                    hatch="//" if "negative" in lab else None,
+                    color=colours[names.index(key)],
+                    hatch="//" if negative else None,
                     edgecolor="white",
-                    label=lab if lab not in labels else None,
                 )
-                labels.append(lab)
+                handles.setdefault(lab + (" (negative)" if negative else ""), bar)
                 bottom += val * 1e3
-        ax.text(
-            i, 0, f"residual\n{d['ledger_residual_j']:.1e} J", ha="center", va="top", fontsize=6
-        )
-    names = [
-        "real wall" if d["controller"] == "real" else controller_label(d["controller"])
-        for d in picks
-    ]
-    ax.set_xticks(range(len(picks)), [f"{n}\nin | out" for n in names], fontsize=8)
-    for t, d in zip(ax.get_xticklabels(), picks, strict=True):
-        t.set_color(REAL_WALL if d["controller"] == "real" else controller_colour(d["controller"]))
-    ax.set_yscale("symlog", linthresh=0.1)
-    ax.set_ylabel("energy, t1 to t2 (mJ, symlog)")
-    ax.set_title(f"The ledger of one press ({v:g} deg/s, S = {s:g} Hz): in = out", fontsize=9)
-    ax.legend(fontsize=6, ncols=2, loc="upper left")
-    fig.tight_layout()
+        name = "real wall" if d["controller"] == "real" else controller_label(d["controller"])
+        colour = REAL_WALL if d["controller"] == "real" else controller_colour(d["controller"])
+        ax.set_title(f"{name}\nresidual {d['ledger_residual_j']:.1e} J", fontsize=8, color=colour)
+        ax.set_xticks([0, 1], ["in", "out"], fontsize=8)
+        ax.tick_params(axis="y", labelsize=7)
+    axes[0].set_ylabel("energy from t1 to t2 (mJ)")
+    fig.suptitle(f"The ledger of one press ({v:g} deg/s, S = {s:g} Hz): in = out", fontsize=9)
+    fig.legend(list(handles.values()), list(handles), fontsize=7, ncols=4, loc="lower center")
+    fig.tight_layout(rect=(0, 0.14, 1, 0.95))
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return picks
