@@ -332,7 +332,12 @@ def _fmt(v: float, unit_scale: float = 1.0, digits: int = 3) -> str:
 
 
 def build(out_dir: Path, *, quick: bool = False, sweep_options: Any = None) -> dict:
-    results = run_all(quick)
+    """The section: every press of the (quick) grid, then :func:`render`."""
+    return render(run_all(quick), out_dir)
+
+
+def render(results: list[PressResult], out_dir: Path) -> dict:
+    """The section from measured presses: figures into ``out_dir``, markdown, data."""
     data = analyse(results)
     rows, fit = data["rows"], data["exponent_fit"]
     figures = ["chapter2_energy_error.png", "chapter2_energy_ledger.png"]
@@ -428,4 +433,4 @@ def build(out_dir: Path, *, quick: bool = False, sweep_options: Any = None) -> d
     }
 
 
-__all__ = ["EXCHANGE_HZ", "analyse", "build", "run_all"]
+__all__ = ["EXCHANGE_HZ", "analyse", "build", "render", "run_all"]

@@ -219,3 +219,27 @@ def test_the_settled_traditional_wall_costs_energy_linear_in_its_penetration() -
     assert xs[0] > 10 * xs[2] > 0
     fit = fit_exponent(xs, errs)
     assert fit["exponent"] == pytest.approx(1.0, abs=0.15)
+
+
+def test_the_section_renders_its_table_figures_and_data(presses, tmp_path) -> None:
+    import json
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from experiments.report import write_report
+    from experiments.report_chapter2_energy import render
+
+    section = render(list(presses.values()), tmp_path)
+    for name in section["figures"]:
+        assert (tmp_path / name).stat().st_size > 10_000  # a drawn PNG, not an empty one
+    md = section["markdown"]
+    assert "| controller | wall |" in md and md.count("| lockstep, K 7142") == 2
+    assert "Eq. 2.26" in md
+    write_report(
+        tmp_path, [{**section, "name": "chapter2_energy", "seconds": 0.0}], 0.0, quick=True
+    )
+    data = json.loads((tmp_path / "data.json").read_text())["chapter2_energy"]
+    assert {"rows", "exponent", "exponent_fit", "decaff_a_vs_traditional"} <= set(data)
+    for row in data["rows"]:
+        assert set(ROW_KEYS) <= set(row)
