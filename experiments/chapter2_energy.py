@@ -92,11 +92,12 @@ QUICK_SPEEDS_DEG_S = (50.0, 200.0, 800.0)
 SAMPLED_WALL_HZ = 1000.0
 SAMPLED_WALL_STIFFNESS_N_PER_M = (500.0, 1000.0, 2000.0, 7142.0)
 SAMPLED_WALL_DAMPING_N_S_PER_M = 10.0
-#: Gauss-Legendre nodes per piece and the longest piece (s): 8 nodes on
-#: 0.25 ms integrate the contact's fastest mode (|lambda| ~ 4.7e3 /s, twice that in
-#: a quadratic integrand) to ~1e-17 relative.
+#: Gauss-Legendre nodes per piece and the longest piece (s). Measured on the fastest
+#: DECAFF-A and DECAFF-B presses (800 deg/s): 1 ms pieces leave up to 2.2e-10 of the
+#: exchange (the drum contact's ~4.7e3 /s mode, doubled in a quadratic integrand,
+#: is under-resolved); 0.5 ms and 0.25 ms both leave 2-4e-13, the rounding floor.
 GL_NODES = 8
-PIECE_S = 1e-3
+PIECE_S = 5e-4
 #: a located switching event is bracketed to this width (s).
 EVENT_BRACKET_S = 1e-13
 LEDGER_TERMS = (
