@@ -138,12 +138,13 @@ class ContactLedger:
     the world's present time.
     """
 
-    def __init__(
-        self, world: World, surface_m: float, stop_tolerance_m: float | None = None
-    ) -> None:
+    def __init__(self, world: World, surface_m: float, stop_after_s: float | None = None) -> None:
         self.world = world
         self.surface_m = surface_m
-        self.stop_tolerance_m = stop_tolerance_m
+        #: with a time (s): a contact with the drum that begins after it is the surface
+        #: too (DECAFF's stop, wherever it latched)
+        self.stop_after_s = stop_after_s
+        self._free_seen = False
         f = world.finger
         d = world.drum
         self._kh, self._bh = f.hand_stiffness_n_per_m, f.hand_damping_n_s_per_m
@@ -222,6 +223,8 @@ class ContactLedger:
         """Advance the world to ``t_end_s`` (s), integrating the ledger after t1."""
         w = self.world
         if self.t1_s is None:
+            if self.stop_after_s is not None and w.t_s >= self.stop_after_s and not w.contact:
+                self._free_seen = True
             state = w.get_state()
             w.advance_to(t_end_s)
             if not self._touched():
@@ -231,14 +234,12 @@ class ContactLedger:
             self._piece(min(w.t_s + PIECE_S, t_end_s))
 
     def _touched(self) -> bool:
-        """Has the finger met the surface: the thimble at it, or (``stop_tolerance_m``
-        set) in contact with a drum standing within that distance short of it."""
+        """Has the finger met the surface: the thimble at it, or (``stop_after_s`` set)
+        a contact with the drum begun after that time (free at a cycle after it)."""
         w = self.world
-        s = w.s
-        if s[XT] >= self.surface_m:
+        if w.s[XT] >= self.surface_m:
             return True
-        tol = self.stop_tolerance_m
-        return tol is not None and w.contact and s[XD] >= self.surface_m - tol
+        return self._free_seen and w.contact
 
     def _locate_t1(self, state, t_end_s: float) -> None:
         w = self.world
@@ -445,8 +446,6 @@ SETTLE_V_M_S = 2e-3
 SETTLE_A_M_S2 = 0.5
 #: the operator rests this long before the approach (s)
 REST_S = 0.4
-#: how far short of the surface DECAFF's stop may stand and still be the surface (deg)
-STOP_TOLERANCE_DEG = 3.0
 
 
 def settle_index(
@@ -553,10 +552,13 @@ def run_press(p: Press) -> PressResult:
             exchange_hz=p.exchange_hz,
         )
         world = rig.device.world
-    # DECAFF's stop may stand a little short of the surface (the wire's whole
-    # degrees, the calibration): its t1 is the finger meeting the stop
-    tol = None if p.controller in ("real", "traditional") else deg_to_m(STOP_TOLERANCE_DEG, radius)
-    ledger = ContactLedger(world, surface_m, tol)
+    # DECAFF's drum is the surface, wherever it latched (short of the surface by the
+    # wire's whole degrees or the calibration, by up to half a step for DECAFF-B):
+    # its t1 is the finger's first contact with the drum once the approach has begun
+    # (the drum, arriving from 180 deg, may touch the resting finger before), if that
+    # comes first
+    after = None if p.controller in ("real", "traditional") else REST_S
+    ledger = ContactLedger(world, surface_m, after)
 
     def record() -> None:
         if ledger.t1_s is None:
@@ -723,6 +725,5 @@ __all__ += [
     "SAMPLED_WALL_DAMPING_N_S_PER_M",
     "SAMPLED_WALL_HZ",
     "SAMPLED_WALL_STIFFNESS_N_PER_M",
-    "STOP_TOLERANCE_DEG",
 ]
 __all__ += ["QUICK_SPEEDS_DEG_S", "SETTLE_A_M_S2", "SETTLE_V_M_S", "SETTLE_WINDOW_S", "row"]

@@ -18,7 +18,6 @@ from .chapter2_energy import (
     SETTLE_A_M_S2,
     SETTLE_V_M_S,
     SETTLE_WINDOW_S,
-    STOP_TOLERANCE_DEG,
     PressResult,
     fit_exponent,
     grid,
@@ -354,7 +353,8 @@ def render(results: list[PressResult], out_dir: Path) -> dict:
         "at the speed given. The *real wall* is a fixed drum at the surface (no controller); "
         "the controllers run in lockstep with vr_pc's contact model over the 9600-baud wire. "
         "t<sub>1</sub>: the thimble reaching the surface, located by bisection on the exact "
-        f"trajectory (DECAFF: or meeting its stop within {STOP_TOLERANCE_DEG:g}° short of it). "
+        "trajectory (DECAFF: or the finger's first contact with the drum, its stop, after "
+        "the approach has begun, if that comes first: the stop may latch short). "
         f"t<sub>2</sub>: the first instant from which bone and thimble stay below "
         f"{SETTLE_V_M_S * 1e3:g} mm/s and {SETTLE_A_M_S2:g} m/s² for "
         f"{SETTLE_WINDOW_S * 1e3:g} ms; a press that never does has t<sub>2</sub> at the "
