@@ -726,4 +726,11 @@ __all__ += [
     "SAMPLED_WALL_HZ",
     "SAMPLED_WALL_STIFFNESS_N_PER_M",
 ]
-__all__ += ["QUICK_SPEEDS_DEG_S", "SETTLE_A_M_S2", "SETTLE_V_M_S", "SETTLE_WINDOW_S", "row"]
+__all__ += [
+    "REST_S",
+    "QUICK_SPEEDS_DEG_S",
+    "SETTLE_A_M_S2",
+    "SETTLE_V_M_S",
+    "SETTLE_WINDOW_S",
+    "row",
+]

@@ -164,10 +164,20 @@ def _exponent_reasons(trad: list[dict], fitted: list[dict], fit: dict, pred: dic
         err = np.array([d["energy_error_j"] for d in sel])
         share = float(np.median(np.abs(ke) / np.maximum(np.abs(err), 1e-300)))
         per.append(f"{v:g} deg/s: {f['exponent']:.2f} (KE(t1) difference {100 * share:.0f} %)")
+    slow = [d for d in fitted if d["speed_deg_s"] == speeds[0]]
+    ke_ratio = float(
+        np.median(
+            [d["ledger"]["ke_t1_j"] / (d["ledger"]["ke_t1_j"] - d["ke_error_t1_j"]) for d in slow]
+        )
+    )
+    drum = WorldParams().drum_params
+    m_free = FINGER.bone_mass_kg + FINGER.thimble_mass_kg
     out.append(
-        "per speed, across stiffness: " + "; ".join(per) + " — the coupled actuator's inertia "
-        "(0.01 kg) rides on the finger, so the kinetic energy it brings to t1 is an error "
-        "that does not depend on x_s and grows with the speed squared"
+        "per speed, across stiffness: " + "; ".join(per) + f" — the kinetic energy at t1 is "
+        f"{ke_ratio:.2f} x the real wall's at {speeds[0]:g} deg/s, the mass ratio "
+        f"{(m_free + drum.coupled_inertia_kg) / m_free:.2f} of the finger with the coupled "
+        f"actuator's {drum.coupled_inertia_kg:g} kg: an error that does not depend on x_s and "
+        "grows with the speed squared"
     )
     f_err = np.array([d["force_error_n"] for d in fitted])
     f_pred = np.array([d["force_error_predicted_n"] for d in fitted])

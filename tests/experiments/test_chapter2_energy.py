@@ -10,6 +10,7 @@ import pytest
 
 from experiments.chapter2_energy import (
     LEDGER_TERMS,
+    REST_S,
     SETTLE_A_M_S2,
     SETTLE_V_M_S,
     ContactLedger,
@@ -91,6 +92,11 @@ def test_every_controller_press_balances(presses) -> None:
         assert set(LEDGER_TERMS) <= set(led)
     # traditional's wall is active here: the actuator did net work on the finger
     assert presses["traditional"].ledger["work_actuator_j"] > 0
+    # DECAFF-A's drum latched a little short of the surface: its t1 is the finger
+    # meeting the drum after the approach began, not a crossing it never makes
+    a = presses["decaff-a"]
+    assert a.t1_s > REST_S and a.x_s_m < 0
+    assert a.settled and a.x_s_m > -deg_to_m(2.0, R)
 
 
 def test_a_wrong_term_does_not_balance() -> None:
