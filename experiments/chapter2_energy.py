@@ -29,7 +29,7 @@ bisection) and t2 (the settle criterion of :func:`settle_index`):
   friction); ``D_surface``: the contact's damping and the drum bearing's.
 
 The integrals are Gauss-Legendre quadrature of the exact states (the world
-advanced to each node through its public API): pieces of at most 0.25 ms
+advanced to each node through its public API): pieces of at most 0.5 ms
 between the 1 kHz breakpoints, 8 nodes each, every located switching event
 (contact onset or loss, servo saturation) bracketed by bisection to 1e-13 s
 so no piece holds a kink. The residual is the quadrature's and the stepper's
@@ -68,6 +68,14 @@ __all__ = [
     "GL_NODES",
     "LEDGER_TERMS",
     "PIECE_S",
+    "QUICK_SPEEDS_DEG_S",
+    "REST_S",
+    "SAMPLED_WALL_DAMPING_N_S_PER_M",
+    "SAMPLED_WALL_HZ",
+    "SAMPLED_WALL_STIFFNESS_N_PER_M",
+    "SETTLE_A_M_S2",
+    "SETTLE_V_M_S",
+    "SETTLE_WINDOW_S",
     "SPEEDS_DEG_S",
     "ContactLedger",
     "LedgerTotals",
@@ -77,6 +85,7 @@ __all__ = [
     "grid",
     "lagrangian_terms",
     "magnification",
+    "row",
     "run_press",
     "settle_index",
 ]
@@ -719,18 +728,3 @@ def row(r: PressResult, real: PressResult) -> dict[str, object]:
         "exchanged_j": r.ledger["exchanged_j"],
         "ledger": {k: r.ledger[k] for k in LEDGER_TERMS},
     }
-
-
-__all__ += [
-    "SAMPLED_WALL_DAMPING_N_S_PER_M",
-    "SAMPLED_WALL_HZ",
-    "SAMPLED_WALL_STIFFNESS_N_PER_M",
-]
-__all__ += [
-    "REST_S",
-    "QUICK_SPEEDS_DEG_S",
-    "SETTLE_A_M_S2",
-    "SETTLE_V_M_S",
-    "SETTLE_WINDOW_S",
-    "row",
-]
