@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import sys
 
 import numpy as np
 import pytest
@@ -24,8 +23,8 @@ from experiments.chapter2_energy import (
 from experiments.report_chapter2_energy import LEDGER_TOLERANCE, analyse
 from simulation.params import DrumBody, WorldParams, deg_to_m
 from simulation.world import World
+from tests.rounding import energy_bound
 
-EPS = sys.float_info.epsilon
 R = WorldParams().finger.radius_m
 ROW_KEYS = (
     "controller",
@@ -39,10 +38,10 @@ ROW_KEYS = (
 
 
 def _bound(ledger: dict) -> float:
-    """The ledger's tolerance: 1e-9 of the exchange, plus a rounding floor of eps
-    per quadrature node and piece times the energy magnitudes."""
+    """The ledger's tolerance: 1e-9 of the exchange, plus the rounding floor of its
+    quadrature (16 nodes a piece) at the energy exchanged."""
     steps = 16 * ledger["pieces"] + 1
-    return LEDGER_TOLERANCE * ledger["exchanged_j"] + EPS * steps * ledger["exchanged_j"]
+    return energy_bound(LEDGER_TOLERANCE, ledger["exchanged_j"], steps, ledger["exchanged_j"])
 
 
 @pytest.fixture(scope="module")
@@ -140,11 +139,15 @@ def test_eq_2_25_the_terms_sum_to_the_bones_momentum_and_2_26_is_quadratic(press
     m = WorldParams().finger.bone_mass_kg
     terms = lagrangian_terms(presses["real"], m)
     scale = abs(terms["I"]) + abs(terms["B"]) + abs(terms["K"])
-    assert abs(terms["momentum_residual_n_s"]) <= 1e-9 * scale + EPS * 1e4 * scale
+    assert abs(terms["momentum_residual_n_s"]) <= energy_bound(1e-9, scale, 2500, scale)
     # the terms nearly cancel: a 10 % error in the impulse is a large energy error
     assert abs(terms["sum_n_s"]) < 0.2 * abs(terms["I"])
     up, down = (magnification(terms, m, e)["I"] for e in (0.1, -0.1))
-    assert up["delta_energy_j"] == pytest.approx(up["predicted_j"], rel=1e-12)
+    # the same algebra two ways: a few operations on terms of the size I^2 / 2m
+    size = terms["I"] ** 2 / (2 * m)
+    assert abs(up["delta_energy_j"] - up["predicted_j"]) <= energy_bound(
+        1e-12, up["predicted_j"], 8, size
+    )
     # the symmetric part of the change is the quadratic term, eps^2 I^2 / 2m
     sym = 0.5 * (up["delta_energy_j"] + down["delta_energy_j"])
     assert sym == pytest.approx(0.01 * terms["I"] ** 2 / (2 * m), rel=1e-9)
