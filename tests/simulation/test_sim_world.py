@@ -126,7 +126,8 @@ def test_linear_mode_energy_and_dissipation_balance() -> None:
     s0 = (0.1, 0.0)
     s1 = mode.step(s0, (0.0,), 0.3)
     d = mode.dissipated(s0, (0.0,), 0.3)
-    assert mode.energy(s1) - mode.energy(s0) == pytest.approx(-d, rel=1e-10)
+    change = mode.energy(s1) - mode.energy(s0)
+    assert abs(change + d) <= energy_bound(1e-10, d, 1, mode.energy(s0))
 
 
 # ---------------------------------------------------------------- hard cases
