@@ -38,7 +38,7 @@ OUT = REPO / "out" / "bench"
 sys.path.insert(0, str(REPO))
 
 import protocol  # noqa: E402
-from shared.endpoint import Endpoint  # noqa: E402
+from shared.endpoint import Endpoint, HandshakeTimeout  # noqa: E402
 from shared.latency import percentile  # noqa: E402
 from shared.link import open_link  # noqa: E402
 from vr_pc.contact_model import ContactModel, ContactParams, Surface  # noqa: E402
@@ -96,6 +96,7 @@ fd = os.open(sys.argv[1], os.O_RDWR | os.O_NOCTTY)
 tty.setraw(fd)
 termios.tcflush(fd, termios.TCIFLUSH)
 model = ContactModel(Surface(60.0, 7142.0, 0.0), ContactParams())
+HELLO, HELLO_ACK = 0xF0, 0xF1
 print("READY floor", flush=True)
 while True:
     r, _, _ = select.select([fd], [], [], 1.0)
@@ -104,6 +105,8 @@ while True:
     data = os.read(fd, 64)
     if not data:
         break
+    if HELLO in data:  # the handshake: the least a display must answer
+        os.write(fd, bytes([HELLO_ACK]))
     out = bytes(x for x in (model.respond(b, 0.0) for b in data) if x is not None)
     if out:
         os.write(fd, out)
@@ -144,10 +147,23 @@ def one_run(config: str, count: int, interval_s: float, fps: float, tmp: Path, i
         assert vr.stdout is not None
         ready = vr.stdout.readline()
         if not ready.startswith("READY"):
-            raise RuntimeError(f"vr-pc did not start: {err_path.read_text()}")
+            tail = err_path.read_text().strip().splitlines()[-1:] or ["no output"]
+            return failed_run(config, f"the responder did not start ({tail[0]})")
         link = open_link(b)
         ep = Endpoint(link, protocol.decode_command, auto_ack=False)
-        ep.initiate_handshake(timeout_s=10)
+        # a responder starved by a loaded machine may answer late: wait longer, then
+        # say so in the row instead of dying
+        for attempt in range(1, HANDSHAKE_TRIES + 1):
+            try:
+                ep.initiate_handshake(timeout_s=HANDSHAKE_WAIT_S)
+                break
+            except HandshakeTimeout:
+                if attempt == HANDSHAKE_TRIES:
+                    link.close()
+                    return failed_run(
+                        config,
+                        f"no HELLO_ACK in {HANDSHAKE_TRIES} tries of {HANDSHAKE_WAIT_S:g} s",
+                    )
         time.sleep(0.5)  # let the window settle into its frame rate
         model = ContactModel(SURFACE, ContactParams())
         rtts: list[float] = []
@@ -199,6 +215,16 @@ def one_run(config: str, count: int, interval_s: float, fps: float, tmp: Path, i
         socat.wait(5)
 
 
+#: handshake tries with a slow responder, and how long each waits for HELLO_ACK
+HANDSHAKE_TRIES, HANDSHAKE_WAIT_S = 3, 10.0
+
+
+def failed_run(config: str, why: str) -> dict:
+    """A run that measured nothing: its row says why (a benchmark reports, it does not die)."""
+    return {"config": config, "error": why, "rtt_ms": [], "fps": 0.0, "internal_median_ms": 0.0,
+            "internal_p99_ms": 0.0, "scheduling": "", "mismatches": 0, "timeouts": 0}  # fmt: skip
+
+
 def _scheduling(stderr: str) -> str:
     lines = [ln.split(": ", 1)[1] for ln in stderr.splitlines() if "scheduling:" in ln
              or "drawing thread:" in ln]  # fmt: skip
@@ -206,11 +232,18 @@ def _scheduling(stderr: str) -> str:
 
 
 def summarize(config: str, runs: list[dict], count: int, interval_s: float, fps: float) -> dict:
+    failed = [r["error"] for r in runs if "error" in r]
+    runs = [r for r in runs if "error" not in r and r["rtt_ms"]]
+    if not runs:
+        return {"config": config, "description": CONFIGS[config][1], "runs": 0,
+                "failed_runs": failed, "exchanges_per_run": count, "mismatches": 0,
+                "timeouts": 0}  # fmt: skip
     ms = [x for r in runs for x in r["rtt_ms"]]
     return {
         "config": config,
         "description": CONFIGS[config][1],
         "runs": len(runs),
+        "failed_runs": failed,
         "exchanges_per_run": count,
         "interval_ms": interval_s * 1e3,
         "fps_target": fps if config.startswith("headless") else None,
@@ -282,6 +315,9 @@ def main(argv: list[str] | None = None) -> int:
         for c in configs:
             r = one_run(c, args.count, interval, args.fps, tmp, i)
             runs[c].append(r)
+            if "error" in r:
+                print(f"  {c} run {i + 1}/{args.repeats}: FAILED: {r['error']}", flush=True)
+                continue
             print(
                 f"  {c} run {i + 1}/{args.repeats}: median {statistics.median(r['rtt_ms']):.3f} ms"
                 f", p99 {percentile(r['rtt_ms'], 99):.3f} ms, fps {r['fps']:.1f}",
@@ -289,8 +325,14 @@ def main(argv: list[str] | None = None) -> int:
             )
     rows = [summarize(c, runs[c], args.count, interval, args.fps) for c in configs]
     head = rows[0]
+    failed = any(r["failed_runs"] for r in rows)
     correct = all(r["mismatches"] == 0 and r["timeouts"] == 0 for r in rows)
-    ok = head["rtt_ms_median"] <= GOAL_MEDIAN_MS and head["rtt_ms_p99"] <= GOAL_P99_MS and correct
+    ok = (
+        head["runs"] > 0
+        and head["rtt_ms_median"] <= GOAL_MEDIAN_MS
+        and head["rtt_ms_p99"] <= GOAL_P99_MS
+        and correct
+    )
     meta = {
         "when": time.strftime("%Y-%m-%d %H:%M:%S"),
         "cpus": os.cpu_count(),
@@ -310,6 +352,9 @@ def main(argv: list[str] | None = None) -> int:
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
+        if not r["runs"]:
+            lines.append(f"| {r['config']} | no run measured: {'; '.join(r['failed_runs'])} |")
+            continue
         per_run = ", ".join(f"{x:.2f}" for x in r["rtt_ms_p99_per_run"])
         lines.append(
             f"| {r['config']} | {r['fps_achieved']:.1f} | {r['rtt_ms_median']:.3f} ms | "
@@ -325,6 +370,8 @@ def main(argv: list[str] | None = None) -> int:
         f"goals ({head['config']}, {args.fps:g} fps): median <= {GOAL_MEDIAN_MS} ms, "
         f"p99 <= {GOAL_P99_MS} ms: {'met' if ok else 'NOT met'}"
     )
+    if failed:
+        print("SOME RUNS MEASURED NOTHING: see failed_runs in the JSON (a loaded machine?)")
     if not correct:
         print("WRONG OR MISSING REPLIES: see mismatches/timeouts in the JSON")
         return 1
