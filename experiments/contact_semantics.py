@@ -9,7 +9,7 @@ both sets are kept in ``experiments/data/`` (``contact_semantics_*.json``:
 the factorial grid below; ``contact_bound_*.json``: DECAFF-B's bound,
 :func:`bound_point`; ``accuracy_rigid_*.json``: the accuracy sweep's own
 rigid scenes, :func:`measure_accuracy_rigid`) and the tables are in the
-README ("Contact semantics"). Run: ``python -m experiments.contact_semantics
+docs/contact_semantics.md. Run: ``python -m experiments.contact_semantics
 [bound|matched|rigid] OUT.json``
 (``matched`` reads ``contact_bound_after.json``).
 
@@ -553,7 +553,7 @@ def rigid_table(after: list[dict], before: list[dict]) -> str:
 
 
 def markdown(data_dir: Path) -> str:
-    """The three tables of the README from the JSON files in ``data_dir``."""
+    """The three tables of docs/contact_semantics.md from the JSON files in ``data_dir``."""
 
     def load(name: str) -> list[dict]:
         return json.loads((data_dir / name).read_text())

@@ -7,7 +7,7 @@ display's per-joint pre-contact each exchange over a 2.08 ms wire, the
 per-joint laws of :mod:`haptic_pc.bilateral` at 1 kHz), each cell a scene
 built through :func:`simulation.mechanisms.scene.parse_multidof` (the scene
 files' validation). The full grid is kept in
-``experiments/data/multidof_rrr.json`` and its table is in the README ("The
+``experiments/data/multidof_rrr.json`` and its table is in docs/multidof.md ("The
 RRR arm on a rigid wall and box"); ``--quick`` runs two of its cells, which
 the tests compare with the kept ones. Run: ``python -m experiments.multidof_rrr
 OUT.json`` (about two minutes), or ``./run report`` (the section).

@@ -145,7 +145,7 @@ def build_parser() -> argparse.ArgumentParser:
     dev.add_argument(
         "--pin-map",
         metavar="FILE",
-        help="--device firmata: the wiring and board settings (TOML; default: the README's)",
+        help="--device firmata: the wiring and board settings (TOML; default: docs/hardware.md's)",
     )
     FLAG_RANGES.add(
         dev,

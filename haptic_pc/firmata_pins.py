@@ -6,7 +6,7 @@ file, no Firmata client. The same :class:`PinMap` is read by the backend
 (:mod:`firmata_emulator`), so both ends agree on the wiring.
 
 The file (TOML; every key optional, the defaults are an Arduino Uno wired as
-in the README's wiring section)::
+in docs/hardware.md's wiring section)::
 
     [pins]
     finger_pot = 0        # analog channel (A0): finger bend potentiometer wiper

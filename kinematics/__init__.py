@@ -1,5 +1,5 @@
 """Multi-DOF kinematics for DECAFF beyond one finger joint: the RRR
-(Phantom-like) arm and the pre-contact solve three ways (see README.md)."""
+(Phantom-like) arm and the pre-contact solve three ways (see docs/multidof.md)."""
 
 from .precontact import (
     DampedLeastSquaresSolver,

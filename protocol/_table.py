@@ -1,7 +1,7 @@
 """The byte map: every one of the 256 values, in both directions, in one table.
 
 Rules of this module: it is data. Ranges of payload bytes and the reserved
-status codes live here and nowhere else; the codec and the README's byte map
+status codes live here and nowhere else; the codec and docs/wire.md's byte map
 are derived from it. Nothing here knows about ports, clocks or either app.
 
 Directions:

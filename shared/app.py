@@ -84,7 +84,7 @@ class ExitCode(IntEnum):
     INTERRUPTED = 130
 
 
-#: What each code means, as ``--help`` and the README state it.
+#: What each code means, as ``--help`` and docs/running.md state it.
 EXIT_MEANINGS: dict[ExitCode, str] = {
     ExitCode.OK: "clean stop: --seconds elapsed, the peer sent STOP, SIGINT/SIGTERM or a "
     "quit key during the run",

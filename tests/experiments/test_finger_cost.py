@@ -87,12 +87,12 @@ def test_the_report_section_renders(built, tmp_path) -> None:
 
 
 def test_readme_table_is_the_committed_run_and_that_run_is_todays_code(built) -> None:
-    readme = (REPO / "README.md").read_text()
+    readme = (REPO / "docs" / "wire.md").read_text()
     assert finger_cost.readme_markdown() in readme, (
-        "README finger-cost table is stale: python -m experiments finger-cost "
+        "docs/wire.md's finger-cost table is stale: python -m experiments finger-cost "
         "--data experiments/data/finger_cost.json --readme-figure docs/finger_cost.png"
     )
-    assert "(docs/finger_cost.png)" in readme and finger_cost.README_FIGURE.stat().st_size > 5000
+    assert "(finger_cost.png)" in readme and finger_cost.README_FIGURE.stat().st_size > 5000
     records, _ = finger_cost.load_data()
     assert len(records) == 60  # 3 controllers x 4 bauds x 5 finger counts
     committed = {(r["controller"], r["baud"], r["fingers"]): r["result"] for r in records}

@@ -13,7 +13,7 @@ import pytest
 from experiments.__main__ import main as experiments_main
 from experiments.multidof_rrr import CELLS, DATA, KEYS, QUICK_CELLS, run_cell, table_markdown
 
-README = Path(__file__).resolve().parents[2] / "README.md"
+README = Path(__file__).resolve().parents[2] / "docs" / "multidof.md"
 
 
 def _kept() -> list[dict]:
@@ -28,7 +28,7 @@ def test_kept_grid_is_complete_and_the_readme_shows_it() -> None:
     rows = _kept()
     assert len(rows) == len(CELLS)
     assert table_markdown(rows) in README.read_text(), (
-        "README table stale: python -m experiments.multidof_rrr experiments/data/multidof_rrr.json"
+        "docs/multidof.md's table stale: python -m experiments.multidof_rrr experiments/data/multidof_rrr.json"
     )
 
 

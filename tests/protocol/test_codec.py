@@ -216,5 +216,7 @@ def test_importing_protocol_loads_no_io_or_numerics() -> None:
 def test_readme_documents_the_full_byte_map() -> None:
     from pathlib import Path
 
-    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
-    assert protocol.byte_map_markdown() in readme, "README byte map is stale: python -m protocol"
+    readme = (Path(__file__).resolve().parents[2] / "docs" / "wire.md").read_text()
+    assert protocol.byte_map_markdown() in readme, (
+        "docs/wire.md's byte map is stale: python -m protocol"
+    )

@@ -458,8 +458,8 @@ def test_the_same_frames_and_counts_however_a_damaged_stream_is_grouped(seed: in
 def test_the_readme_carries_the_cost_table_and_the_ceilings_add_up() -> None:
     from pathlib import Path
 
-    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
-    assert protocol.cost_table_markdown() in readme, "README cost table is stale"
+    readme = (Path(__file__).resolve().parents[2] / "docs" / "wire.md").read_text()
+    assert protocol.cost_table_markdown() in readme, "docs/wire.md's cost table is stale"
     # one finger: today's 2.08 ms per exchange at 9600 baud; N fingers: 2 (N + 2) bytes
     assert protocol.exchange_ceiling_hz(1, 9600) == pytest.approx(480.0)
     for n in range(2, 6):

@@ -202,8 +202,8 @@ def test_the_shell_flags_are_the_same_in_both_programs() -> None:
     assert {k: o for k, (o, _t) in h.items()} == {k: o for k, (o, _t) in v.items()}
 
 
-def test_the_readme_states_the_same_exit_code_table() -> None:
-    text = (REPO / "README.md").read_text()
+def test_the_docs_state_the_same_exit_code_table() -> None:
+    text = (REPO / "docs" / "running.md").read_text()
     table = text[text.index("| code | meaning |") :].split("\n\n")[0].splitlines()[2:]
     stated = {}
     for row in table:

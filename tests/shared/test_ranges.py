@@ -110,14 +110,14 @@ def test_arg_type_is_an_argparse_type() -> None:
 
 
 def test_the_readme_ranges_table_matches_both_programs() -> None:
-    """The top README's "Checked values" table states the ranges the code checks."""
+    """docs/running.md's "Checked values" table states the ranges the code checks."""
     import re
     from pathlib import Path
 
     from haptic_pc.cli import FLAG_RANGES as HAPTIC
     from vr_pc.cli import FLAG_RANGES as VR
 
-    text = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    text = (Path(__file__).resolve().parents[2] / "docs" / "running.md").read_text()
     table = text[text.index("| haptic-pc flag | range |") :].split("\n\n")[0]
     stated: dict[tuple[str, str], set[float]] = {}
     for row in table.splitlines()[2:]:
