@@ -57,7 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
         "rig behind its pins. Exit codes: 0 stopped, 2 bad arguments, 3 port unavailable.",
     )
     p.add_argument("--port", required=True, help="serial port or pyserial URL (a socat pty end)")
-    p.add_argument("--pin-map", metavar="FILE", help="the wiring (TOML; default: docs/hardware.md's)")
+    p.add_argument(
+        "--pin-map", metavar="FILE", help="the wiring (TOML; default: docs/hardware.md's)"
+    )
     p.add_argument("--baud", type=int, help="serial rate (default: the pin map's, 115200)")
     p.add_argument(
         "--no-pace", dest="pace", action="store_false", help="do not model the wire time"

@@ -28,7 +28,8 @@ def test_kept_grid_is_complete_and_the_readme_shows_it() -> None:
     rows = _kept()
     assert len(rows) == len(CELLS)
     assert table_markdown(rows) in README.read_text(), (
-        "docs/multidof.md's table stale: python -m experiments.multidof_rrr experiments/data/multidof_rrr.json"
+        "docs/multidof.md's table stale: "
+        "python -m experiments.multidof_rrr experiments/data/multidof_rrr.json"
     )
 
 
