@@ -66,6 +66,7 @@ from haptic_pc.run_metadata import metadata_path, update_run_metadata
 
 HERE = Path(__file__).resolve().parent
 SOCAT_PAIR = HERE / "socat_pair.sh"  # shipped with the package
+SOCAT_MISSING = "socat is not installed (the virtual cable): apt-get install socat"
 BIN = Path(sys.executable).parent
 CONTROLLERS = CONTROLLER_NAMES
 COMPARE = ("decaff-a", "decaff-b", "traditional")
@@ -251,6 +252,8 @@ class Run(MechanismRunMixin):
 
     def start(self) -> None:
         a, b = str(self.tmp / "vr_pc.tty"), str(self.tmp / "haptic_pc.tty")
+        if shutil.which("socat") is None:
+            raise DemoError(SOCAT_MISSING)
         socat = self._spawn(["bash", str(SOCAT_PAIR), a, b], "socat")
         self._wait_line(socat, "PAIR ", "the socat pair")
         args = self.args
