@@ -23,6 +23,7 @@ FORBIDDEN = {
     "haptic_pc": {"vr_pc", "lockstep", "experiments", "bench", "demo"},
     "vr_pc": {"haptic_pc", "simulation", "lockstep", "experiments", "bench", "demo"},
     "lockstep": {"experiments", "bench", "demo"},
+    "robot_pc": {"haptic_pc", "simulation", "lockstep", "experiments", "bench", "demo"},
 }
 
 

@@ -28,8 +28,10 @@ from simulation.world_state import DrumMode
 
 def finger_scene_files(folder: Path) -> list[Path]:
     """The finger scenes (``multidof_*.toml`` are the multi-DOF mechanisms'
-    scenes, another format: tests/experiments/test_multidof_scenes.py)."""
-    return sorted(p for p in folder.glob("*.toml") if not p.name.startswith("multidof_"))
+    scenes, another format: tests/experiments/test_multidof_scenes.py; ``robot_*.toml``
+    the slave robot's, robot_pc.scene)."""
+    other = ("multidof_", "robot_")
+    return sorted(p for p in folder.glob("*.toml") if not p.name.startswith(other))
 
 
 WALL_SCENE = {

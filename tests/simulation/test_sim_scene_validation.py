@@ -42,8 +42,10 @@ BAD = [math.nan, math.inf, -math.inf, 1e308, -1e308]
 
 def finger_scene_files(folder: Path) -> list[Path]:
     """The finger scenes (``multidof_*.toml`` are the multi-DOF mechanisms'
-    scenes, another format: tests/experiments/test_multidof_scenes.py)."""
-    return sorted(p for p in folder.glob("*.toml") if not p.name.startswith("multidof_"))
+    scenes, another format: tests/experiments/test_multidof_scenes.py; ``robot_*.toml``
+    the slave robot's, robot_pc.scene)."""
+    other = ("multidof_", "robot_")
+    return sorted(p for p in folder.glob("*.toml") if not p.name.startswith(other))
 
 
 def _patched(table: str, key: str, value: object) -> dict:
