@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 from dataclasses import dataclass
 
 import protocol
@@ -111,6 +112,8 @@ class RobotModel:
         self._started = False
         self.betas = 0
         self.last_reading: RobotReading | None = None
+        #: Held while a beta is answered (a snapshot copies the model's state under it).
+        self.lock = threading.Lock()
 
     # -- the contact model's interface ------------------------------------------------
 
@@ -141,6 +144,10 @@ class RobotModel:
         t = float(t_s)
         if not math.isfinite(t):
             raise ValueError(f"t_s must be finite, got {t_s!r}")
+        with self.lock:
+            return self._update(beta_deg, t)
+
+    def _update(self, beta_deg: int, t: float) -> ContactState:
         sim = self.sim
         if not self._started:
             sim.reset(t)

@@ -8,7 +8,8 @@ the lockstep runs hand it simulated exchange times, robot-pc live the wall clock
 seconds since its start (the model then runs in real time, a step at a time up to each
 arrival). :meth:`RobotSim.reading` is what the sensors say now
 (:class:`~robot_pc.sensing.RobotReading`); :meth:`RobotSim.snapshot_png` renders it
-offscreen (``MUJOCO_GL=egl``).
+offscreen (``MUJOCO_GL=egl``), copying the state under the
+caller's lock (the thread that steps the model holds it).
 
 Faults for the tests and the command line (``inject``): ``range-nan``,
 ``range-stuck``, ``touch-nan`` from a given time on.
@@ -16,8 +17,10 @@ Faults for the tests and the command line (``inject``): ``range-nan``,
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -113,7 +116,9 @@ class RobotSim:
             saturated=self.saturated,
         )
 
-    def snapshot_png(self, path: str, width: int = 640, height: int = 480) -> None:
+    def snapshot_png(
+        self, path: str, width: int = 640, height: int = 480, lock: Any = None
+    ) -> None:
         """Render the robot and the object offscreen (EGL unless MUJOCO_GL says otherwise)
         into a PNG at ``path``."""
         os.environ.setdefault("MUJOCO_GL", "egl")
@@ -121,7 +126,8 @@ class RobotSim:
 
         pyglet.options["headless"] = True
         with mujoco.Renderer(self.model, height, width) as renderer:
-            renderer.update_scene(self.data, camera="side")
+            with lock if lock is not None else contextlib.nullcontext():
+                renderer.update_scene(self.data, camera="side")  # a copy of the state
             pixels = np.ascontiguousarray(renderer.render(), dtype=np.uint8)
         h, w = pixels.shape[:2]
         # MuJoCo's rows run top to bottom: a negative pitch says so
