@@ -24,7 +24,7 @@ from robot_pc.model import RobotModel
 from robot_pc.scene import RobotScene
 from vr_pc.display_peer import DisplayPeer
 
-from .builder import build_simulated, true_angles_probe
+from .builder import build_lockstep, true_angles_probe
 from .runner import DEFAULT_DELAY_S, LockstepResult
 
 __all__ = ["CONTROLLERS", "RobotGrasp", "robot_controller", "run_robot_grasp"]
@@ -69,15 +69,21 @@ def run_robot_grasp(
     link_delay_s: float = 0.0,
     exchange_hz: float = 29.0,
     force_scale: float = 1.0,
+    nominal_calibration: bool = False,
 ) -> RobotGrasp:
     """One grasp (module docstring); the figures from the true finger angle at every cycle
-    and the robot's state at every exchange (held between exchanges)."""
+    and the robot's state at every exchange (held between exchanges).
+
+    ``nominal_calibration``: the device's nominal calibration instead of the scripted one
+    (which a process records once, in about 25 s: the tests use the nominal one).
+    """
+    from haptic_pc.calibration import Calibration
+    from haptic_pc.simulated import open_simulated
+
     ctl = robot_controller(controller, scene)
     start = scene.finger.start_deg
     target = min(180.0, scene.object.angle_deg + depth_deg)
-    rig = build_simulated(
-        ctl,
-        _surface(scene),
+    dev = open_simulated(
         "fast_grasp",
         operator_params={
             "start_deg": start,
@@ -85,8 +91,9 @@ def run_robot_grasp(
             "peak_speed_deg_s": closing_deg_s,
             "start_s": START_S,
         },
-        exchange_hz=exchange_hz,
     )
+    cal = Calibration.nominal(dev.servo_min_v, dev.servo_max_v) if nominal_calibration else None
+    rig = build_lockstep(ctl, _surface(scene), dev, exchange_hz=exchange_hz, calibration=cal)
     robot = RobotModel(
         scene,
         force_scale=force_scale,

@@ -49,6 +49,9 @@ INSTALL_HINT = (
     "(or pip install mujoco; ./run setup installs it)"
 )
 DEFAULT_SCENE = "robot_slow"
+#: The reflected force / the robot's: a quarter (the robot's 7.5 N at its torque limit is
+#: felt as 1.9 N; at 1 the operator's finger, 100 N/m, is thrown off the drum).
+DEFAULT_FORCE_SCALE = 0.25
 FAULT_KINDS = ("range-nan", "range-stuck", "touch-nan")
 
 FLAG_RANGES = FlagRanges({
@@ -143,7 +146,7 @@ def build_parser() -> argparse.ArgumentParser:
     FLAG_RANGES.add(
         g, "--force-scale", "X",
         "reflected force / robot force: the force code is 100 X F_robot / F_max %%",
-        default=1.0,
+        default=DEFAULT_FORCE_SCALE,
     )  # fmt: skip
     g.add_argument(
         "--sensor-fault", type=_fault, action="append", default=[], metavar="KIND:T",

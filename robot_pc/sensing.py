@@ -13,8 +13,10 @@ for byte (``protocol``); this module only chooses which code the robot's sensors
   - in contact (the fingertip's ``touch`` force above :data:`TOUCH_THRESHOLD_N`): the
     force code, ``F% = 100 * force_scale * F_robot / F_max`` (capped at 100), whatever the
     coding — "the operator feels a force proportional to the robot's force sensor";
-  - DECAFF-B (zone coding): ``ZONE_OCCUPIED`` while the binary proximity sensor sees
-    the object within its preset range (the rangefinder thresholded), ``ZONE_EMPTY``
+  - DECAFF-B (zone coding): ``ZONE_OCCUPIED`` when the binary proximity sensor saw the
+    object within its preset range (the rangefinder thresholded) now or at any robot
+    step since the last exchange (a whisker switch latched by the robot's controller:
+    at 600 deg/s a 10 deg range is crossed within one 29 Hz exchange), ``ZONE_EMPTY``
     otherwise;
   - DECAFF-A (alpha coding): alpha from the distance sensor, in the operator's frame:
     the object's angle as the robot measures it (its joint angle plus the gap) less the
@@ -43,6 +45,7 @@ __all__ = [
     "force_percent",
     "gap_deg",
     "reply_for",
+    "trip_distance_m",
 ]
 
 #: Contact: the fingertip's touch force above this, N (MuJoCo's soft contact starts
@@ -61,6 +64,9 @@ class RobotReading:
     touch_n: float
     torque_n_m: float = 0.0
     saturated: bool = False
+    #: The binary proximity sensor tripped at some step since the last reading (the robot
+    #: samples it at its own rate and latches it for the next exchange); None: not known.
+    proximity: bool | None = None
 
     @property
     def in_contact(self) -> bool:
@@ -79,6 +85,13 @@ def gap_deg(range_m: float, finger_length_m: float, tip_radius_m: float) -> floa
         return None
     L, r = finger_length_m, tip_radius_m
     return math.degrees(math.atan2(range_m, L) - math.asin(r / math.hypot(L, range_m)))
+
+
+def trip_distance_m(range_deg: float, finger_length_m: float, tip_radius_m: float) -> float:
+    """The rangefinder distance (m) at which the gap is ``range_deg``: the inverse of
+    :func:`gap_deg`, ``(L sin Delta + r) / cos Delta``."""
+    a = math.radians(range_deg)
+    return (finger_length_m * math.sin(a) + tip_radius_m) / math.cos(a)
 
 
 def force_percent(touch_n: float, force_scale: float, f_max_n: float) -> float:
@@ -110,6 +123,8 @@ def reply_for(
         return Force(int(round(percent))), gap
     if coding == "decaff-b":
         near = gap is not None and gap <= proximity_range_deg
+        if reading.proximity is not None:
+            near = near or reading.proximity
         return Status(StatusCode.ZONE_OCCUPIED if near else StatusCode.ZONE_EMPTY), gap
     if gap is None:
         return PreContact(alpha_max_deg), gap

@@ -26,7 +26,7 @@ import mujoco
 import numpy as np
 
 from .scene import RobotScene, to_mjcf
-from .sensing import RobotReading
+from .sensing import TOUCH_THRESHOLD_N, RobotReading, trip_distance_m
 from .servo import ServoReference, servo_torque
 
 __all__ = ["FAULTS", "RobotSim"]
@@ -55,6 +55,16 @@ class RobotSim:
         self.faults: dict[str, float] = {}
         self._stuck_value: float | None = None
         self.t0_s = t0_s
+        f = self.spec
+        #: the rangefinder distance at which the binary proximity sensor trips, m
+        self.trip_m = trip_distance_m(
+            scene.sensor.proximity_range_deg, f.finger_length_m, f.tip_radius_m
+        )
+        #: the proximity sensor tripped at some step since the last reading
+        self.tripped = False
+        #: the step (count) at which it last went from clear to tripped, or None
+        self.trip_step: int | None = None
+        self._near = False
         self.reset(t0_s)
 
     def reset(self, t0_s: float) -> None:
@@ -90,10 +100,24 @@ class RobotSim:
             self.steps += 1
             self.torque_n_m, self.saturated = tau, sat
             self.saturated_steps += sat
+            self._sense_proximity()
+
+    def _sense_proximity(self) -> None:
+        """The binary proximity sensor at this step (the robot's own sampling: the sensors
+        as the step computed them, at the state it started from)."""
+        d = self.data
+        rng = float(d.sensordata[self._range])
+        touch = float(d.sensordata[self._touch])
+        near = (0.0 <= rng <= self.trip_m) or touch > TOUCH_THRESHOLD_N
+        if near and not self._near:
+            self.trip_step = self.steps
+        self._near = near
+        self.tripped = self.tripped or near
 
     def reading(self) -> RobotReading:
-        """The sensors now (faults applied)."""
+        """The sensors now (faults applied); the proximity latch is read and cleared."""
         d = self.data
+        proximity, self.tripped = self.tripped or self._near, False
         t = self.t_s
         rng = float(d.sensordata[self._range])
         touch = float(d.sensordata[self._touch])
@@ -114,6 +138,7 @@ class RobotSim:
             touch_n=touch,
             torque_n_m=self.torque_n_m,
             saturated=self.saturated,
+            proximity=proximity if not math.isnan(rng) else None,
         )
 
     def snapshot_png(
