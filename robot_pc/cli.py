@@ -12,7 +12,7 @@ object_deg=... coding=... delay_ms=... window=...`` line once it answers, and at
 one ``STATS {json}`` line (also ``--stats-json FILE``). ``--log FILE``: one CSV row
 per answered beta (time, beta, robot angle, force, gap, reply byte, torque, saturated),
 flushed a few times a second. ``--headless --screenshot PATH``: a MuJoCo snapshot of the
-robot (offscreen EGL), rewritten every ``--screenshot-every`` s.
+robot (offscreen EGL) at the end of the run, or every ``--screenshot-every`` s.
 
 A sensor reading NaN or infinity, or stuck, is the robot's own hardware failing: the
 replies turn to 0 % force at once, robot-pc sends STOP and exits 5. Without MuJoCo
@@ -25,7 +25,6 @@ import argparse
 import contextlib
 import csv
 import logging
-import math
 import os
 import sys
 import threading
@@ -162,8 +161,10 @@ def build_parser() -> argparse.ArgumentParser:
     mode.add_argument("--no-window", action="store_true", help="no rendering (the default)")
     g.add_argument("--screenshot", metavar="PATH", help="save a PNG of the robot to PATH")
     FLAG_RANGES.add(
-        g, "--screenshot-every", "S", "rewrite the screenshot every S seconds",
-        says="once, after the first beta",
+        g, "--screenshot-every", "S",
+        "rewrite the screenshot every S seconds (each render holds the interpreter for a "
+        "few ms, the first for EGL's start-up: the replies wait meanwhile)",
+        says="once, at the end of the run",
     )  # fmt: skip
     app.add_shell_arguments(
         p, seconds_default=0.0, realtime_default=20, realtime_what="the serial responder thread"
@@ -292,21 +293,14 @@ def _run(args: argparse.Namespace, scene, signals: app.StopSignals) -> int:
                          s.reply_byte, f"{s.torque_n_m:.4f}", int(s.saturated)]
                     )  # fmt: skip
                 log_file.flush()
-            if args.screenshot and model.betas:
+            if args.screenshot and args.screenshot_every and model.betas:
                 now = time.perf_counter()
-                if next_shot is None or (args.screenshot_every and now >= next_shot):
-                    next_shot = now + (args.screenshot_every or math.inf)
+                if next_shot is None or now >= next_shot:
+                    next_shot = now + args.screenshot_every
                     renderer = renderer or _Snapshots(model)
-                    try:
-                        renderer.save(args.screenshot)
-                    except Exception as exc:  # no GL here: the robot goes on answering
-                        log.error("snapshot %s: not written (%s); no more snapshots",
-                                  args.screenshot, str(exc).splitlines()[0])  # fmt: skip
+                    if not renderer.save(args.screenshot):
                         args.screenshot = None
-                        continue
-                    run_info["snapshots"] += 1
-                    if run_info["snapshots"] == 1:
-                        log.info("snapshot saved to %s", args.screenshot)
+                    run_info["snapshots"] = renderer.saved
         run_info["seconds"] = run.elapsed_s()
         if model.fault is not None:
             log.error("robot sensor failed: %s: safe state (0 %% force), sending STOP",
@@ -323,6 +317,12 @@ def _run(args: argparse.Namespace, scene, signals: app.StopSignals) -> int:
     finally:
         if responder is not None:
             responder.stop()
+            if args.screenshot and model.betas and not args.screenshot_every:
+                # one snapshot, at the end: rendering holds the interpreter for a moment
+                # (the first one for seconds, EGL's start-up), which the replies must not wait
+                shots = _Snapshots(model)
+                shots.save(args.screenshot)
+                run_info["snapshots"] = shots.saved
             app.report_stats(_stats(responder, model, run_info), args.stats_json, log)
         if link is not None:
             if responder is not None and responder.lost is None:
@@ -336,13 +336,22 @@ def _run(args: argparse.Namespace, scene, signals: app.StopSignals) -> int:
 
 class _Snapshots:
     """Snapshots of the model's current state (the responder thread steps it: the state is
-    copied under the model's lock, then rendered)."""
+    copied under the model's lock, then rendered). A failure is one line, once."""
 
     def __init__(self, model) -> None:
         self.model = model
+        self.saved = 0
 
-    def save(self, path: str) -> None:
-        self.model.sim.snapshot_png(path, lock=self.model.lock)
+    def save(self, path: str) -> bool:
+        try:
+            self.model.sim.snapshot_png(path, lock=self.model.lock)
+        except Exception as exc:  # no GL here: the robot goes on answering
+            log.error("snapshot %s: not written (%s)", path, str(exc).splitlines()[0])
+            return False
+        self.saved += 1
+        if self.saved == 1:
+            log.info("snapshot saved to %s", path)
+        return True
 
 
 def _stats(responder, model, run_info: dict) -> dict:
