@@ -32,6 +32,9 @@ figures then describe the link, not a grasp), which the summary says in
 ``--mechanism prismatic|revolute|3p|rrr`` runs a multi-DOF device instead
 (:mod:`demo.mechanism`): the scene's rigid wall (or ``--scene``), the tip's
 figures in mm.
+
+``--robot`` runs tele-operation instead (:mod:`demo.robot`): robot-pc, the MuJoCo slave
+robot, as the display side, over a socat pair or loopback TCP (``--link tcp``).
 """
 
 from __future__ import annotations
@@ -60,6 +63,7 @@ from demo.readout import (
     summary_table,
     terminal_width,
 )
+from demo.robot import add_robot_arguments
 from demo.summary import find_presses, read_cycle_log, summarize_presses
 from haptic_pc.controllers import CONTROLLER_NAMES
 from haptic_pc.run_metadata import metadata_path, update_run_metadata
@@ -173,6 +177,7 @@ def build_parser() -> argparse.ArgumentParser:
     mech.add_argument(
         "--brake", action="store_true", help="--mechanism: DECAFF-A/-B with the brake"
     )
+    add_robot_arguments(p)
     p.add_argument("--summary", type=Path, help="write the summary JSON here")
     p.add_argument("--quiet", action="store_true", help="no live readout")
     return p
@@ -792,6 +797,16 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"demo: {exc}", file=sys.stderr)
         return 2
+    if args.robot:  # tele-operation: demo/robot.py
+        from demo.robot import check_robot_args, run_robot
+
+        problem = check_robot_args(args)
+        if problem:
+            print(f"demo: {problem}", file=sys.stderr)
+            return 2
+        args.started_epoch_s = time.time()
+        args.run_dir = run_folder(args.out)
+        return run_robot(args)
     if args.mechanism:
         problem = check_mechanism_args(args)
         if problem:
