@@ -79,7 +79,7 @@ class FingerSpec:
     servo_damping_ratio: float = 1.0
     velocity_limit_deg_s: float = 1000.0
     torque_limit_n_m: float = 0.6
-    velocity_feedforward: bool = True
+    velocity_feedforward: bool = False
     start_deg: float = 20.0
     timestep_s: float = 0.0005
 

@@ -9,8 +9,12 @@ N m); the betas arrive in whole degrees.
   no more than the servo's velocity limit.
 * The law (:func:`servo_torque`): ``tau = kp (r - q) + kv (r' - q')`` with
   ``kp = I w**2``, ``kv = 2 zeta I w`` (w = 2 pi x the bandwidth; the reference rate r'
-  is the velocity feed-forward, off with ``velocity_feedforward = false``), clipped to
-  the torque limit. :func:`servo_torque` says whether it clipped.
+  is the velocity feed-forward, on with ``velocity_feedforward = true``), clipped to
+  the torque limit. :func:`servo_torque` says whether it clipped. The bundled scenes
+  leave the feed-forward off: the extrapolated rate of whole-degree betas at 29 Hz is
+  noisy, and in contact it pulled the finger off the object and slammed it back
+  (lockstep, robot_slow at 600 deg/s: peak forces of 90-155 N with it, 5 N without).
+* Without feed-forward the reference is the latest command, held (a staircase).
 """
 
 from __future__ import annotations
@@ -49,7 +53,7 @@ class ServoReference:
         self._prev, self._cmd = self._cmd, (a, t_s)
 
     def target(self, t_s: float) -> tuple[float, float]:
-        """The extrapolated command at ``t_s``: (angle rad, rate rad/s)."""
+        """The command at ``t_s``: (angle rad, rate rad/s), extrapolated with the feed-forward."""
         if self._cmd is None:
             return self.r_rad, 0.0
         a, t1 = self._cmd

@@ -54,7 +54,7 @@ def test_the_proximity_sensor_trips_at_its_range_within_one_step() -> None:
     sim = RobotSim(SCENE)
     sim.command(20.0, 0.0)
     sim.advance(0.2)
-    sim.command(80.0, 0.2)  # 20 -> 80 deg in 0.2 s: the servo's reference ramps at 300 deg/s
+    sim.command(80.0, 0.2)  # a step to 80 deg: the reference slews at the velocity limit
     assert sim.trip_step is None
     rng = SCENE.sensor.proximity_range_deg
     angles = []
