@@ -19,6 +19,8 @@ returning ``title``, ``markdown``, ``figures`` and ``data``):
   finger's accuracy in a rigid grasp against N fingers and the baud rate.
 * ``multidof`` — the RRR arm on a rigid 3-D wall and box: DECAFF-A,
   DECAFF-B with and without the brake, traditional, at S = 11, 29, 100 Hz.
+* ``telerobotics`` — tele-operated grasps of the MuJoCo slave robot: traditional,
+  DECAFF-B and DECAFF-A against closing speed, servo bandwidth and link delay.
 
 Writes ``index.md``, ``index.html`` (self-contained but for the PNGs beside
 it) and ``data.json`` (every section's headline numbers) into the output
@@ -49,6 +51,7 @@ SECTIONS: dict[str, str] = {
     "stability": "experiments.stability",
     "finger_cost": "experiments.finger_cost",
     "multidof": "experiments.multidof_rrr",
+    "telerobotics": "experiments.telerobotics",
 }
 
 REPO = Path(__file__).resolve().parent.parent
