@@ -109,6 +109,8 @@ def check_robot_args(args: argparse.Namespace) -> str:
         return "--robot needs --device simulated"
     if args.seconds == 0:
         return "--robot needs --seconds > 0 (one grasp a run)"
+    if not args.compare and args.controller not in ROBOT_CONTROLLERS:
+        return f"--robot runs {', '.join(ROBOT_CONTROLLERS)}, not --controller {args.controller}"
     checks = [
         ("--link-delay-ms", args.link_delay_ms, 0.0, 2000.0),
         ("--closing-speed", args.closing_speed, 1.0, 5000.0),
@@ -370,12 +372,6 @@ def format_robot_table(summaries: list[dict]) -> str:
 def run_robot(args: argparse.Namespace) -> int:
     """The --robot runs, the table and the summary JSON."""
     controllers = ROBOT_CONTROLLERS if args.compare else (args.controller,)
-    if args.controller not in ROBOT_CONTROLLERS and not args.compare:
-        print(
-            f"demo: --robot runs {', '.join(ROBOT_CONTROLLERS)}; not {args.controller}",
-            file=sys.stderr,
-        )
-        return 2
     scene = args.robot_scene_obj
     print(
         f"robot: scene {scene.name} (servo {scene.finger.servo_bandwidth_hz:g} Hz, object at "
