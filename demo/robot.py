@@ -243,13 +243,13 @@ class RobotRun:
     def summary(self, robot_stats: dict, haptic_stats: dict) -> dict:
         from robot_pc.grasp import grasp_metrics
 
-        t, human, robot, force = read_robot_log(self.robot_log)
+        t, human, robot, force, peaks = read_robot_log(self.robot_log)
         doc: dict = {"controller": self.controller, "link": self.args.link,
                      "link_delay_ms": self.args.link_delay_ms,
                      "closing_speed_deg_s": self.args.closing_speed,
                      "scene": self.args.robot_scene_obj.name}  # fmt: skip
         if len(t) >= 2:
-            m = grasp_metrics(t, human, robot, force)
+            m = grasp_metrics(t, human, robot, force, peak_force_n=peaks)
             doc.update(m.as_dict())
             doc["plot"] = self._plot(t, human, robot, force)
         else:
@@ -330,24 +330,21 @@ def _read_json(path: Path) -> dict:
         return {}
 
 
-def read_robot_log(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """robot-pc's ``--log``: time, the operator's beta, the robot's angle, its force."""
-    rows: list[tuple[float, float, float, float]] = []
+def read_robot_log(path: Path) -> tuple[np.ndarray, ...]:
+    """robot-pc's ``--log``: time, the operator's beta, the robot's angle, its force, and
+    the largest force at any robot step since the previous row."""
+    rows: list[tuple[float, ...]] = []
     try:
         with open(path, newline="") as f:
             for r in csv.DictReader(f):
                 rows.append(
-                    (
-                        float(r["t_s"]),
-                        float(r["beta_deg"]),
-                        float(r["robot_deg"]),
-                        float(r["force_n"]),
-                    )
-                )
+                    tuple(float(r[k]) for k in
+                          ("t_s", "beta_deg", "robot_deg", "force_n", "peak_force_n"))
+                )  # fmt: skip
     except (OSError, KeyError, ValueError):
         pass
-    a = np.array(rows, dtype=float).reshape(-1, 4)
-    return a[:, 0], a[:, 1], a[:, 2], a[:, 3]
+    a = np.array(rows, dtype=float).reshape(-1, 5)
+    return a[:, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 4]
 
 
 ROWS = [

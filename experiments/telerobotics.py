@@ -138,7 +138,10 @@ def _figure(rows: list[dict], path: Path) -> None:
                         color=controller_colour(c), label=controller_label(c), ms=3)  # fmt: skip
             ax.set_title(f"servo {bw:g} Hz, delay {d:g} ms", fontsize=8)
             ax.set_xscale("log")
-            ax.set_yscale("log")
+            speeds = sorted({r["closing_speed_deg_s"] for r in rows})
+            ax.set_xticks(speeds, [f"{v:g}" for v in speeds])
+            ax.minorticks_off()
+            ax.set_ylim(bottom=0.0)
             if i == len(bws) - 1:
                 ax.set_xlabel("closing speed (deg/s)", fontsize=8)
             if j == 0:

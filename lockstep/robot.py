@@ -116,7 +116,9 @@ def run_robot_grasp(
     before = t < (rt[0] if len(rt) else np.inf)
     q = np.where(before, start, q)
     f = np.where(before, 0.0, f)
-    return RobotGrasp(controller, res, robot, grasp_metrics(t, human, q, f), t, human, q, f)
+    peaks = [s.peak_touch_n for s in robot.trace]
+    metrics = grasp_metrics(t, human, q, f, peak_force_n=np.asarray(peaks) if peaks else None)
+    return RobotGrasp(controller, res, robot, metrics, t, human, q, f)
 
 
 def _surface(scene: RobotScene):

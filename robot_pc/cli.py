@@ -10,7 +10,8 @@ beta's arrival it is stepped up to that instant.
 Output: logs on stderr; on stdout one ``READY robot_pc port=... pid=... scene=...
 object_deg=... coding=... delay_ms=... window=...`` line once it answers, and at the end
 one ``STATS {json}`` line (also ``--stats-json FILE``). ``--log FILE``: one CSV row
-per answered beta (time, beta, robot angle, force, gap, reply byte, torque, saturated),
+per answered beta (time, beta, robot angle, force, gap, reply byte, torque, saturated,
+the largest force at any robot step since the previous beta),
 flushed a few times a second. ``--headless --screenshot PATH``: a MuJoCo snapshot of the
 robot (offscreen EGL) at the end of the run, or every ``--screenshot-every`` s.
 
@@ -133,7 +134,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument(
         "--log", metavar="FILE",
         help="one CSV row per answered beta (t_s, beta_deg, robot_deg, force_n, gap_deg, "
-        "reply, torque_n_m, saturated), flushed a few times a second; FILE must not exist",
+        "reply, torque_n_m, saturated, peak_force_n: the largest force at any robot step "
+        "since the previous beta), flushed a few times a second; FILE must not exist",
     )  # fmt: skip
 
     g = p.add_argument_group("robot")
@@ -239,7 +241,7 @@ def _run(args: argparse.Namespace, scene, signals: app.StopSignals) -> int:
             writer = csv.writer(log_file)
             writer.writerow(
                 ["t_s", "beta_deg", "robot_deg", "force_n", "gap_deg", "reply", "torque_n_m",
-                 "saturated"]
+                 "saturated", "peak_force_n"]
             )  # fmt: skip
         app.freeze_garbage()
         try:
@@ -290,7 +292,8 @@ def _run(args: argparse.Namespace, scene, signals: app.StopSignals) -> int:
                     gap = "" if s.gap_deg is None else f"{s.gap_deg:.3f}"
                     writer.writerow(
                         [f"{s.t_s:.6f}", s.beta_deg, f"{s.q_deg:.3f}", f"{s.touch_n:.4f}", gap,
-                         s.reply_byte, f"{s.torque_n_m:.4f}", int(s.saturated)]
+                         s.reply_byte, f"{s.torque_n_m:.4f}", int(s.saturated),
+                         f"{s.peak_touch_n:.4f}"]
                     )  # fmt: skip
                 log_file.flush()
             if args.screenshot and args.screenshot_every and model.betas:
@@ -357,7 +360,7 @@ class _Snapshots:
 def _stats(responder, model, run_info: dict) -> dict:
     lat = responder.latency()
     stats = responder.endpoint.stats
-    peak = max((s.touch_n for s in model.trace), default=0.0)
+    peak = max((max(s.touch_n, s.peak_touch_n) for s in model.trace), default=0.0)
     return {
         "seconds": run_info["seconds"],
         "betas": responder.betas,

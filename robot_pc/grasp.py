@@ -3,7 +3,8 @@
 From the operator's finger angle (deg), the robot's joint angle (deg) and the robot's
 fingertip force (N) sampled at common times (s):
 
-* ``robot_peak_force_n``: the largest fingertip force;
+* ``robot_peak_force_n``: the largest fingertip force (``peak_force_n``, when given: the
+  largest at any robot step between two samples, which an impact of a few ms needs);
 * ``robot_grasp_force_n``: the steady grasp force, the median force over the last
   ``steady_s`` of the run (the grasp held);
 * ``overshoot_deg``: how far the operator's finger went past the angle at which the
@@ -53,6 +54,7 @@ def grasp_metrics(
     steady_s: float = 1.0,
     settle_band: float = 0.1,
     stable_spread_deg: float = 1.0,
+    peak_force_n: np.ndarray | None = None,
 ) -> GraspMetrics:
     """The grasp's figures (module docstring); the arrays of equal length, time rising."""
     t, h, q, f = (np.asarray(a, dtype=float) for a in (t_s, human_deg, robot_deg, force_n))
@@ -62,6 +64,9 @@ def grasp_metrics(
     end = t[-1]
     last = t >= end - steady_s
     peak = float(np.max(f))
+    if peak_force_n is not None:
+        p = np.asarray(peak_force_n, dtype=float)
+        peak = max(peak, float(np.max(np.where(np.isfinite(p), p, 0.0))))
     grasp = float(np.median(f[last]))
     touched = np.flatnonzero(f > TOUCH_THRESHOLD_N)
     touch_deg = float(q[touched[0]]) if touched.size else None

@@ -56,6 +56,8 @@ class RobotSample:
     reply_byte: int
     torque_n_m: float
     saturated: bool
+    #: the largest fingertip force at any robot step since the previous beta, N
+    peak_touch_n: float = 0.0
 
 
 class RobotModel:
@@ -189,6 +191,7 @@ class RobotModel:
                 RobotSample(
                     t, beta_deg, reading.q_deg, reading.touch_n, gap, state.reply_byte,
                     reading.torque_n_m, reading.saturated,
+                    reading.peak_touch_n if reading.peak_touch_n is not None else reading.touch_n,
                 )
             )  # fmt: skip
         return state

@@ -67,6 +67,9 @@ class RobotReading:
     #: The binary proximity sensor tripped at some step since the last reading (the robot
     #: samples it at its own rate and latches it for the next exchange); None: not known.
     proximity: bool | None = None
+    #: The largest fingertip force at any robot step since the last reading, N (an impact
+    #: lasts a few ms: an exchange's sample misses it); None: not known.
+    peak_touch_n: float | None = None
 
     @property
     def in_contact(self) -> bool:

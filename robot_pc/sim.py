@@ -62,6 +62,8 @@ class RobotSim:
         )
         #: the proximity sensor tripped at some step since the last reading
         self.tripped = False
+        #: the largest touch force at any step since the last reading, N
+        self.peak_touch_n = 0.0
         #: the step (count) at which it last went from clear to tripped, or None
         self.trip_step: int | None = None
         self._near = False
@@ -113,6 +115,8 @@ class RobotSim:
             self.trip_step = self.steps
         self._near = near
         self.tripped = self.tripped or near
+        if touch > self.peak_touch_n:
+            self.peak_touch_n = touch
 
     def reading(self) -> RobotReading:
         """The sensors now (faults applied); the proximity latch is read and cleared."""
@@ -121,11 +125,12 @@ class RobotSim:
         t = self.t_s
         rng = float(d.sensordata[self._range])
         touch = float(d.sensordata[self._touch])
+        peak, self.peak_touch_n = max(self.peak_touch_n, touch), 0.0
         f = self.faults
         if "range-nan" in f and t >= f["range-nan"]:
             rng = math.nan
         if "touch-nan" in f and t >= f["touch-nan"]:
-            touch = math.nan
+            touch = peak = math.nan
         if "range-stuck" in f and t >= f["range-stuck"]:
             if self._stuck_value is None:
                 self._stuck_value = rng if rng >= 0 else 0.05
@@ -139,6 +144,7 @@ class RobotSim:
             torque_n_m=self.torque_n_m,
             saturated=self.saturated,
             proximity=proximity if not math.isnan(rng) else None,
+            peak_touch_n=peak,
         )
 
     def snapshot_png(
