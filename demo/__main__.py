@@ -54,6 +54,7 @@ from pathlib import Path
 
 from demo.hand import finger_surfaces, finger_view, hand_operator_args, hand_summary
 from demo.mechanism import MechanismRunMixin, default_scene, format_mechanism_table
+from demo.processes import spawn_logged, wait_line
 from demo.readout import (
     CLEAR_LINE,
     LogFollower,
@@ -230,30 +231,11 @@ class Run(MechanismRunMixin):
         self.scene = getattr(args, "scene", None)  # --mechanism: the loaded scene
 
     def _spawn(self, cmd: list[str], name: str, stdout=subprocess.PIPE) -> subprocess.Popen:
-        err = open(self.out / f"{name}_{self.controller}.log", "wb")  # noqa: SIM115
-        proc = subprocess.Popen(
-            cmd,
-            stdout=stdout,
-            stderr=err,
-            stdin=subprocess.DEVNULL,
-            text=True,
-            start_new_session=True,
-        )
-        err.close()
-        self.procs.append(proc)
-        return proc
+        return spawn_logged(cmd, self.out / f"{name}_{self.controller}.log", self.procs, stdout)
 
     @staticmethod
     def _wait_line(proc: subprocess.Popen, prefix: str, what: str, timeout_s: float = 30) -> str:
-        deadline = time.monotonic() + timeout_s
-        assert proc.stdout is not None
-        while time.monotonic() < deadline:
-            line = proc.stdout.readline()
-            if line.startswith(prefix):
-                return line.strip()
-            if not line and proc.poll() is not None:
-                break
-        raise DemoError(f"{what} did not start (see its log in the output folder)")
+        return wait_line(proc, prefix, what, DemoError, timeout_s)
 
     def start(self) -> None:
         a, b = str(self.tmp / "vr_pc.tty"), str(self.tmp / "haptic_pc.tty")

@@ -38,6 +38,8 @@ from pathlib import Path
 
 import numpy as np
 
+from demo.processes import spawn_logged, wait_line
+
 __all__ = ["ROBOT_CONTROLLERS", "add_robot_arguments", "check_robot_args", "run_robot"]
 
 BIN = Path(sys.executable).parent
@@ -151,30 +153,11 @@ class RobotRun:
         self.plot = out / f"plot_robot_{controller}.png"
 
     def _spawn(self, cmd: list[str], name: str) -> subprocess.Popen:
-        err = open(self.out / f"{name}_{self.controller}.log", "wb")  # noqa: SIM115
-        proc = subprocess.Popen(
-            cmd,
-            stdout=subprocess.PIPE,
-            stderr=err,
-            stdin=subprocess.DEVNULL,
-            text=True,
-            start_new_session=True,
-        )
-        err.close()
-        self.procs.append(proc)
-        return proc
+        return spawn_logged(cmd, self.out / f"{name}_{self.controller}.log", self.procs)
 
     @staticmethod
     def _wait_line(proc: subprocess.Popen, prefix: str, what: str, timeout_s: float = 30) -> str:
-        deadline = time.monotonic() + timeout_s
-        assert proc.stdout is not None
-        while time.monotonic() < deadline:
-            line = proc.stdout.readline()
-            if line.startswith(prefix):
-                return line.strip()
-            if not line and proc.poll() is not None:
-                break
-        raise RobotDemoError(f"{what} did not start (see its log in {proc.args[0]}'s folder)")
+        return wait_line(proc, prefix, what, RobotDemoError, timeout_s)
 
     def _link(self) -> tuple[str, str]:
         """(robot-pc's port, haptic-pc's port)."""
