@@ -15,9 +15,12 @@ One :meth:`HapticCore.cycle`:
    the report it answers (the connection pairs them first-in first-out and
    discards stale ones); :class:`~protocol.PeerStopped` and silence feed the
    safety layer. After any recovery (a silence longer than the watchdog
-   ended, a re-handshake, the watchdog re-armed) the controller starts from
-   a clean state, and the connection only lets replies to reports sent
-   after it through, so a latch comes from fresh exchanges only;
+   ended, the watchdog re-armed) the controller starts from a clean state
+   (a restarted display's completed handshake, :class:`~protocol.PeerHello`,
+   keeps the wall until the new session's first reply; a lone HELLO,
+   :class:`~protocol.StrayHello`, changes nothing and is logged once), and
+   the connection only lets replies to reports sent after it through, so a
+   latch comes from fresh exchanges only;
 3. controller -> safety (kill, foot switch, watchdog, safe start, force
    clamp) -> PWM (relay on/off this cycle in force mode);
 4. the command is mapped to volts and passed through
@@ -48,6 +51,7 @@ from protocol import (
     Reply,
     Status,
     StatusCode,
+    StrayHello,
 )
 from shared.device import (
     ActuatorCommand,
@@ -292,9 +296,19 @@ class HapticCore:
                 if not self._peer_stopped:
                     self.controller.reset()
                 self._peer_stopped = True
-            elif isinstance(item, (PeerBack, HandshakeDone, PeerHello)):
+            elif isinstance(item, (PeerBack, HandshakeDone)):
                 self.controller.reset()  # recovery: latch again from fresh exchanges only
                 self._peer_stopped = False
+            elif isinstance(item, PeerHello):
+                # a restarted display completed its handshake: the wall held stays until
+                # the new session's first reply confirms it or moves it (its alpha)
+                self._peer_stopped = False
+            elif isinstance(item, StrayHello) and item.count == 1:
+                self._events.append(
+                    "link: a lone HELLO from the display mid-session (no handshake followed): "
+                    "ignored, the session and the wall kept (further ones are only counted: "
+                    "stray_hello in STATS)"
+                )
             return
         self._peer_stopped = False
         self._last_cmd_byte = protocol.encode_command(msg)

@@ -326,6 +326,9 @@ class RealTimeLoop:
         if conn is not None:
             # one watchdog: the safety layer's limit also decides which replies are stale
             conn.watchdog_s = core.config.safety.watchdog_s
+            if hasattr(endpoint, "bound_backlog"):
+                # ... and how old a backlog may grow: beyond it, an overrun
+                endpoint.bound_backlog(conn.watchdog_s)
         self.seconds = seconds
         self.log = log
         self.overrides = overrides or InputOverrides()

@@ -56,6 +56,7 @@ from ._events import (
     PeriodAnnounced,
     Reply,
     ReportFrame,
+    StrayHello,
 )
 from ._frames import FRAME_TRANSITIONS, FrameAssembler, FramePhase, frame_bytes
 from ._joints import (
@@ -151,6 +152,7 @@ __all__ = [
     "PeerSilent",
     "PeerStopped",
     "PeriodAnnounced",
+    "StrayHello",
     "PERIOD_HIGH",
     "PERIOD_LOW",
     "PERIOD_MAX_MS",

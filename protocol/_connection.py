@@ -13,8 +13,20 @@ What it guarantees, however the bytes are grouped into calls:
 * every byte is handled in order by the same per-byte rule, so the events
   and counters are the same whether the bytes arrive in one call, one at a
   time or split anywhere (:meth:`receive_data` may leave bytes beyond
-  ``max_bytes_per_call`` for the next call; nothing is dropped);
-* every byte invalid in its direction is counted (by value) and ignored;
+  ``max_bytes_per_call`` for the next call; nothing is dropped unless
+  ``max_backlog_bytes`` is set, below);
+* every byte invalid in its direction is counted (by value) and ignored; on
+  haptic_pc's side, once one finger is agreed and the session is open, the
+  invalid bytes of each call are taken out as the call arrives (one C-speed
+  ``bytes.translate``, never decoded byte by byte), so noise never waits in
+  the backlog in front of a valid reply;
+* ``max_backlog_bytes`` (None: no bound) bounds the backlog by age: the
+  caller sets it to what the wire carries in the longest a reply may wait
+  (haptic_pc: the watchdog). Bytes beyond it are older than any reply that
+  could still be fresh; the oldest are dropped as an *overrun* (counted in
+  ``overrun_bytes``), the newest kept. A STOP among them is still honoured,
+  and each exchange byte among them takes its report's FIFO slot with it, so
+  the pairing of the replies that follow is kept;
 * ``STOP`` is honoured wherever it falls (the first of a run gives one
   :class:`PeerStopped`; repeats are only counted);
 * haptic_pc's side pairs each reply with the report it answers, first-in
@@ -22,6 +34,14 @@ What it guarantees, however the bytes are grouped into calls:
   arrived, or before a silence longer than ``watchdog_s`` ended, is
   discarded and counted (``stale_replies``); a reply with no report
   outstanding is discarded and counted (``unpaired_replies``);
+* a ``HELLO`` from vr_pc mid-session is not a new session by itself: haptic_pc
+  answers it (``HELLO_ACK`` and the coding) and resets nothing until vr_pc's
+  ``CODING_ACCEPTED`` completes the handshake within ``coding_window_s``
+  (then :class:`PeerHello`); a HELLO with no such answer is a
+  :class:`StrayHello`, counted in ``stray_hellos``. vr_pc answers a coding only
+  after a HELLO it received or the HELLO_ACK to a HELLO it sent, never after a
+  HELLO_ACK nobody asked for, so a stray HELLO on haptic_pc's line is never
+  confirmed by an open display;
 * a link that echoes our own bytes (``loop://``, a loopback plug) is an
   error state, not a handshake;
 * several fingers (see :mod:`protocol._frames`): haptic_pc offers N >= 2
@@ -78,6 +98,7 @@ from ._events import (
     PeriodAnnounced,
     Reply,
     ReportFrame,
+    StrayHello,
 )
 from ._frames import FrameAssembler, FrameDone, FramePhase, check_fingers, encode_frame
 from ._joints import mechanism_slots
@@ -109,6 +130,8 @@ _PERIOD_HIGH_OF = {int(code): h for h, code in enumerate(PERIOD_HIGH)}
 _PERIOD_LOW_OF = {int(code): low for low, code in enumerate(PERIOD_LOW)}
 #: Bytes that keep the handshake's announcement window open on vr_pc's side.
 _HANDSHAKE_TAIL = _OFFER_BYTES | set(_PERIOD_HIGH_OF) | set(_PERIOD_LOW_OF)
+#: What vr_pc remembers as the previous byte after a HELLO_ACK it never asked for.
+_NOT_A_SESSION_START = -1
 
 __all__ = [
     "TRANSITIONS",
@@ -197,6 +220,12 @@ class ConnectionStats:
     #: calls that left bytes for later (the per-call bound) and bytes so deferred.
     deferred_calls: int = 0
     deferred_bytes: int = 0
+    #: bytes dropped from a backlog older than ``max_backlog_bytes`` allows, and
+    #: the calls that dropped some (each keeps the newest bytes).
+    overrun_bytes: int = 0
+    overruns: int = 0
+    #: haptic_pc: HELLOs mid-session that no handshake followed (nothing reset).
+    stray_hellos: int = 0
     #: silences longer than the watchdog that ended (valid bytes again).
     silences: int = 0
     #: the caller's time of the last valid byte, s (None: none yet).
@@ -222,7 +251,14 @@ class ConnectionStats:
 class _Connection:
     side: Side
 
-    def __init__(self, *, watchdog_s: float, max_bytes_per_call: int, decode) -> None:
+    def __init__(
+        self,
+        *,
+        watchdog_s: float,
+        max_bytes_per_call: int,
+        decode,
+        max_backlog_bytes: int | None = None,
+    ) -> None:
         if not (watchdog_s > 0 and watchdog_s < float("inf")):
             raise ValueError(f"watchdog_s must be a finite number > 0, got {watchdog_s!r}")
         if not (isinstance(max_bytes_per_call, int) and max_bytes_per_call >= 1):
@@ -231,6 +267,11 @@ class _Connection:
             )
         self.watchdog_s = float(watchdog_s)
         self.max_bytes_per_call = max_bytes_per_call
+        self.max_backlog_bytes = max_backlog_bytes
+        #: counts invalid bytes by value: ``tally(data) -> [(value, count), ...]``;
+        #: None uses ``collections.Counter`` (about 40 ns a byte; an I/O layer with
+        #: numpy may plug in a histogram ~20 times faster for a flood).
+        self.tally = None
         self.state = ConnectionState.IDLE
         #: Why the state is ERROR ("" otherwise).
         self.error = ""
@@ -247,6 +288,9 @@ class _Connection:
         # one decoded message and role per byte value: no decoding work per byte
         self._msg = tuple(decode(b) for b in range(256))
         self._role = tuple(_role(m) for m in self._msg)
+        self._invalid_values = bytes(b for b in range(256) if self._role[b] is None)
+        self._valid_values = bytes(b for b in range(256) if self._role[b] is not None)
+        self._not_exchange = bytes(b for b in range(256) if self._role[b] is not Role.EXCHANGE)
         #: The finger count in use (1: unframed, today's exchange); for a mechanism, the
         #: slots of each frame (two a joint).
         self.fingers = 1
@@ -322,17 +366,22 @@ class _Connection:
         :attr:`buffered` for the next call (counted in ``deferred_*``).
         """
         buf = self._buf
+        out: list[Event] = []
         if data:
+            if self._strips_invalid():
+                data = self._take_invalid(data)
             buf += data
+            limit = self.max_backlog_bytes
+            if limit is not None and len(buf) > limit:
+                self._overrun(len(buf) - limit, out)
         if not buf:
-            return []
+            return out
         n = min(len(buf), self.max_bytes_per_call)
         chunk = bytes(buf[:n])
         del buf[:n]
         if buf:
             self.stats.deferred_calls += 1
             self.stats.deferred_bytes += min(len(buf), len(data))
-        out: list[Event] = []
         st = self.stats
         msgs, roles = self._msg, self._role
         st.received += n
@@ -383,6 +432,44 @@ class _Connection:
             else:
                 self._link(msg.code, now_s, out)
         return out
+
+    def _strips_invalid(self) -> bool:
+        """Whether invalid bytes may be taken out as a call arrives (see the module
+        docstring): only where no per-byte rule looks at them."""
+        return False
+
+    def _take_invalid(self, data: bytes) -> bytes:
+        """Count ``data``'s invalid bytes (by value) and return the rest, in order."""
+        valid = data.translate(None, self._invalid_values)
+        bad = len(data) - len(valid)
+        if bad:
+            st = self.stats
+            st.received += bad
+            st.invalid += bad
+            junk = data.translate(None, self._valid_values)
+            if self.tally is None:
+                st.invalid_by_byte.update(junk)
+            else:
+                for value, count in self.tally(junk):
+                    st.invalid_by_byte[value] += count
+        return valid
+
+    def _overrun(self, n: int, out: list) -> None:
+        """Drop the oldest ``n`` bytes of the backlog (an overrun), keep the newest."""
+        dropped = bytes(self._buf[:n])
+        del self._buf[:n]
+        st = self.stats
+        st.received += n
+        st.overrun_bytes += n
+        st.overruns += 1
+        if self._framer is None:
+            exchanges = len(dropped.translate(None, self._not_exchange))
+            self._dropped_exchanges(exchanges)
+        if int(StatusCode.STOP) in dropped and self.state is not ConnectionState.ERROR:
+            self._stop(out)  # STOP is honoured wherever it falls
+
+    def _dropped_exchanges(self, n: int) -> None:
+        """``n`` exchange bytes were dropped unread (an overrun)."""
 
     # -- frames (several fingers) --------------------------------------------------
 
@@ -522,6 +609,7 @@ class HapticConnection(_Connection):
         fingers: int = 1,
         exchange_period_ms: int | None = None,
         mechanism: str | None = None,
+        max_backlog_bytes: int | None = None,
     ) -> None:
         check_fingers("fingers", fingers)
         if mechanism is not None:
@@ -535,7 +623,10 @@ class HapticConnection(_Connection):
         if coding not in CODING_CODES:
             raise ValueError(f"coding must be decaff-a, decaff-b or None (either), got {coding!r}")
         super().__init__(
-            watchdog_s=watchdog_s, max_bytes_per_call=max_bytes_per_call, decode=decode_command
+            watchdog_s=watchdog_s,
+            max_bytes_per_call=max_bytes_per_call,
+            decode=decode_command,
+            max_backlog_bytes=max_backlog_bytes,
         )
         self.coding = coding
         self.coding_code = CODING_CODES[coding]
@@ -565,6 +656,9 @@ class HapticConnection(_Connection):
             collections.deque(maxlen=max_outstanding)
         )
         self._next_seq = 0
+        #: when a HELLO mid-session arrived whose handshake is not complete yet (None:
+        #: none pending), s.
+        self._restart_hello_s: float | None = None
 
     # -- sending -------------------------------------------------------------------
 
@@ -590,6 +684,12 @@ class HapticConnection(_Connection):
         :class:`FingersAgreed` with one finger when the display, once it acknowledged
         our HELLO, left the offer unanswered for ``coding_window_s``."""
         out = super().check(now_s)
+        hello = self._restart_hello_s
+        if hello is not None and now_s - hello > self.coding_window_s:
+            # no CODING_ACCEPTED followed: not a restarted display (noise, a stray byte)
+            self._restart_hello_s = None
+            self.stats.stray_hellos += 1
+            out.append(StrayHello(self.stats.stray_hellos))
         if (
             not self.fingers_settled
             and self.state is ConnectionState.OPEN
@@ -671,6 +771,36 @@ class HapticConnection(_Connection):
 
     def _after_silence(self, now_s: float) -> None:
         self._fresh_after_s = now_s
+
+    def _strips_invalid(self) -> bool:
+        # one finger agreed for good (no frame assembler will ever look at a byte) and
+        # the handshake over (the echo check reads consecutive bytes while it runs)
+        return (
+            self.fingers == 1
+            and self.fingers_settled
+            and self.state in (ConnectionState.OPEN, ConnectionState.STOPPED, ConnectionState.ERROR)
+        )
+
+    def _dropped_exchanges(self, n: int) -> None:
+        # each reply dropped unread answers the oldest report: its slot goes too, so the
+        # replies after the overrun still pair with their own reports
+        q = self.outstanding
+        for _ in range(min(n, len(q))):
+            q.popleft()
+            self.stats.stale_replies += 1
+
+    def _restart_confirmed(self, out: list) -> None:
+        """vr_pc's CODING_ACCEPTED after its HELLO mid-session: a new display session."""
+        hello = self._restart_hello_s
+        self._restart_hello_s = None
+        st = self.stats
+        # the reports sent before its HELLO arrived went to the old display: no reply
+        # will come; the ones sent since pair with the new display's replies
+        for q in (self.outstanding, self.outstanding_frames):
+            while q and q[0][-1] < hello:
+                q.popleft()
+                st.unanswered_dropped += 1
+        out.append(PeerHello())
 
     # -- receiving -----------------------------------------------------------------
 
@@ -788,25 +918,29 @@ class HapticConnection(_Connection):
             self._stop(out)
         elif code is StatusCode.HELLO:
             st.hellos_received += 1
-            # a restarted vr_pc asks for a new session once ours is done: answer it,
-            # announce the coding again, and forget every report outstanding (the
-            # new peer never saw them, so no reply to them will come); while our
-            # own handshake runs, a HELLO is no answer (an echo is caught above)
+            # a restarted vr_pc asks for a new session once ours is done: answer it and
+            # announce the coding again, but reset nothing yet: only its CODING_ACCEPTED
+            # makes it a new session (a lone 240 on a noisy line must not move the
+            # wall). The replies in flight now may answer either display: stale. While
+            # our own handshake runs, a HELLO is no answer (an echo is caught above)
             if self.state in (ConnectionState.OPEN, ConnectionState.STOPPED):
-                st.unanswered_dropped += len(self.outstanding) + len(self.outstanding_frames)
-                self.outstanding.clear()
-                self.outstanding_frames.clear()
-                # (its answer is not awaited: a refusal now would be indistinguishable
-                # from noise, so only the start-up handshake can refuse the coding)
+                if self._restart_hello_s is None:
+                    self._restart_hello_s = now_s
+                self._fresh_after_s = max(self._fresh_after_s, now_s)
                 self._out += bytes((int(StatusCode.HELLO_ACK), int(self.coding_code)))
                 if self.fingers > 1:  # the new peer must learn the agreed count again
                     self._out += self._offer()
                 self._out += self._period_bytes  # and the period its zone rule needs
-                out.append(PeerHello())
         elif code is StatusCode.FINGERS_ACCEPTED or code in REFUSED_FINGERS:
             self._fingers_answer(code, now_s, out)
         elif code in _MECHANISM_ANSWERS:
             self._mechanism_answer(code, now_s, out)
+        elif (
+            code is StatusCode.CODING_ACCEPTED
+            and self._restart_hello_s is not None
+            and now_s - self._restart_hello_s <= self.coding_window_s
+        ):
+            self._restart_confirmed(out)
         elif now_s - self._hello_s > self.coding_window_s or self.coding_accepted:
             st.unexpected += 1  # a coding answer nobody asked for: ignored
         elif code is StatusCode.CODING_ACCEPTED:
@@ -1091,3 +1225,7 @@ class DisplayConnection(_Connection):
             st.acks_received += 1
             if self._go(_Input.HELLO_ACK) is ConnectionState.IDLE:
                 out.append(HandshakeDone())  # the session we asked for
+            else:
+                # nobody asked (haptic_pc answering a stray HELLO on its line): the
+                # coding after it is not answered, so that HELLO stays stray
+                self._prev = _NOT_A_SESSION_START

@@ -21,7 +21,25 @@ class HandshakeDone:
 
 @dataclass(frozen=True, slots=True)
 class PeerHello:
-    """vr_pc's side: a ``HELLO`` arrived (the acknowledge is queued to send)."""
+    """A new session of the peer.
+
+    vr_pc's side: a ``HELLO`` arrived (the acknowledge is queued to send).
+    haptic_pc's side: a restarted vr_pc completed the whole handshake (its
+    ``HELLO``, our ``HELLO_ACK`` and coding, its ``CODING_ACCEPTED`` within the
+    coding window); a lone ``HELLO`` is a :class:`StrayHello` instead.
+    """
+
+
+@dataclass(frozen=True, slots=True)
+class StrayHello:
+    """haptic_pc's side: a ``HELLO`` mid-session that no handshake followed.
+
+    It was answered (a restarted display needs the answer) but nothing was reset:
+    the session, the pairing and the controller's wall stay as they were.
+    ``count`` is the run's total so far (``stats.stray_hellos``).
+    """
+
+    count: int
 
 
 @dataclass(frozen=True, slots=True)
@@ -195,6 +213,7 @@ class AnnouncementFrame:
 Event = (
     HandshakeDone
     | PeerHello
+    | StrayHello
     | CodingAnnounced
     | PeriodAnnounced
     | CodingAnswer

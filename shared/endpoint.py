@@ -12,7 +12,12 @@ and the connection handles at most ``max_bytes_per_call`` bytes per call
 (the rest waits, in order, for the next call). While more than
 ``max_backlog`` bytes wait, the endpoint stops reading the port, so a flood
 fills the OS buffer and stalls the sender instead of the loop; nothing is
-dropped and every byte is still counted.
+dropped and every byte is still counted. haptic_pc bounds its backlog by
+time instead (:meth:`Endpoint.bound_backlog`: what the wire carries in the
+watchdog time), and its connection takes the invalid bytes out as they
+arrive: it reads everything waiting every cycle, so a valid reply never
+waits in the OS buffer behind noise; what a flood of valid-looking bytes
+leaves beyond the bound is dropped as an overrun, the newest bytes kept.
 
 Handshake: pyserial's ``open()`` flushes the input buffer, so bytes sent
 before the peer opened its port are lost. The initiator therefore repeats
@@ -23,6 +28,7 @@ receives (also later, so a restarted haptic_pc can handshake again).
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 
@@ -38,7 +44,7 @@ from protocol import (
     PeerHello,
 )
 
-from .link import Link, LinkLost
+from .link import DEFAULT_BAUD, Link, LinkLost, wire_time_s
 
 __all__ = ["Endpoint", "EndpointStats", "HandshakeRefused", "HandshakeTimeout", "LinkLost"]
 
@@ -55,6 +61,14 @@ class HandshakeRefused(RuntimeError):
 
 
 Connection = HapticConnection | DisplayConnection
+
+
+def _histogram(data: bytes) -> list[tuple[int, int]]:
+    """``(value, count)`` of each byte value in ``data`` (numpy: about 2 ns a byte)."""
+    import numpy as np  # lazy: a unit test of the endpoint alone need not load it
+
+    counts = np.bincount(np.frombuffer(data, dtype=np.uint8), minlength=256)
+    return [(int(v), int(counts[v])) for v in np.flatnonzero(counts)]
 
 
 def _connection_for(decode: Callable[[int], object]) -> Connection:
@@ -92,9 +106,20 @@ class Endpoint:
         if not isinstance(connection, (HapticConnection, DisplayConnection)):
             connection = _connection_for(connection)
         self.connection: Connection = connection
+        if connection.tally is None:
+            connection.tally = _histogram
         self._clock = clock
         self.max_backlog = max_backlog
         self.auto_ack = auto_ack
+
+    def bound_backlog(self, seconds: float) -> int:
+        """Bound the connection's backlog to what the wire carries in ``seconds``
+        (at the link's baud rate, 9600 when it has none): older bytes are an overrun.
+        Returns the bound, bytes."""
+        baud = getattr(self.link, "baudrate", None) or DEFAULT_BAUD
+        limit = max(self.connection.max_bytes_per_call, math.ceil(seconds / wire_time_s(baud)))
+        self.connection.max_backlog_bytes = limit
+        return limit
 
     def now(self) -> float:
         """The endpoint's clock (the connection's time), s."""
@@ -120,7 +145,8 @@ class Endpoint:
         written before returning. Raises :class:`~shared.link.LinkLost`.
         """
         c = self.connection
-        if c.buffered < self.max_backlog:
+        if c.max_backlog_bytes is not None or c.buffered < self.max_backlog:
+            # (a backlog bounded by time: everything waiting is read, noise never queues)
             data = self.link.receive(0.0 if c.buffered else timeout_s)
         else:
             data = b""  # a flood: let the OS buffer fill (the sender stalls), not the loop

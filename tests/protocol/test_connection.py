@@ -28,6 +28,7 @@ from protocol import (
     Reply,
     Status,
     StatusCode,
+    StrayHello,
 )
 
 HELLO, ACK, STOP, KEEP = 240, 241, 242, 243
@@ -127,10 +128,14 @@ def test_stray_control_bytes_after_the_handshake_do_not_end_the_run() -> None:
     h.receive_data(bytes([int(StatusCode.CODING_ACCEPTED)]), 0.0)
     # a noisy line later on: HELLO, a refusal, a duplicate acknowledge
     ev = h.receive_data(bytes([HELLO, int(StatusCode.CODING_REFUSED), ACK]), 5.0)
-    # the HELLO is a restarted peer asking for a session: answered, never fatal
-    assert ev == [PeerBack(5.0), PeerHello()] and h.state is ConnectionState.OPEN
+    # the HELLO may be a restarted peer asking for a session: answered, never fatal,
+    # but no new session until its CODING_ACCEPTED (a refusal is noise here)
+    assert ev == [PeerBack(5.0)] and h.state is ConnectionState.OPEN
     assert h.stats.unexpected == 1 and h.stats.hellos_received == 1
     assert list(h.data_to_send()) == [ACK, int(StatusCode.CODING_ALPHA)]
+    assert StrayHello(1) not in h.check(5.9)  # the coding window is still open
+    assert StrayHello(1) in h.check(6.01) and h.stats.stray_hellos == 1
+    assert h.check(7.0) == []  # counted once
     d = DisplayConnection()
     # a coding announcement not right after a HELLO is out of place
     assert d.receive_data(bytes([60, int(StatusCode.CODING_ZONE)]), 0.0) == [FingerAngle(60)]
@@ -345,13 +350,18 @@ def test_a_restarted_display_asks_for_a_session_and_old_reports_are_forgotten() 
     wire = d.data_to_send() + d.send(PreContact(10))  # HELLO first, then the reply
     assert wire[0] == HELLO
     ev = h.receive_data(wire, 0.101)
-    assert ev == [PeerHello()]  # every report outstanding forgotten, the reply unpaired
-    assert not h.outstanding and h.stats.unanswered_dropped == 9
-    assert h.stats.unpaired_replies == 1
+    # the HELLO alone resets nothing; the reply in flight with it is stale
+    assert ev == [] and h.stats.stale_replies == 1 and len(h.outstanding) == 8
     assert d.receive_data(h.data_to_send(), 0.102) == [HandshakeDone(),
         CodingAnnounced(StatusCode.CODING_ALPHA, "decaff-a", True)]  # fmt: skip
     assert d.state is ConnectionState.OPEN
+    # its CODING_ACCEPTED completes the handshake: a new session, and every report
+    # sent before its HELLO came is forgotten (the old display never answers them)
+    assert h.receive_data(d.data_to_send(), 0.103) == [PeerHello()]
+    assert not h.outstanding and h.stats.unanswered_dropped == 8
     # from here on each reply pairs with its own report
     d.receive_data(h.send(FingerAngle(51), 0.134), 0.134)
     d.data_to_send()
     assert h.receive_data(d.send(PreContact(9)), 0.135) == [Reply(PreContact(9), 51, 0.134)]
+    assert h.check(2.0) == [PeerSilent(pytest.approx(1.865))]  # no stray HELLO counted
+    assert h.stats.stray_hellos == 0

@@ -179,11 +179,14 @@ def test_a_restarted_display_learns_the_finger_count_again() -> None:
     assert d.receive_data(frame, 1.0) == []  # frames before a session: not acted on
     assert d.stats.unexpected == 5 and d.data_to_send() == bytes([HELLO])
     ev = h.receive_data(bytes([HELLO]), 1.01)
-    assert ev[-1] == PeerHello() and not h.outstanding_frames
+    assert PeerHello() not in ev and len(h.outstanding_frames) == 1  # not yet a session
     again = h.data_to_send()
     assert list(again) == [ACK, int(StatusCode.CODING_ALPHA), int(protocol.OFFER_CODES[3])]
     ev = d.receive_data(again, 1.02)
     assert isinstance(ev[-1], FingersOffered) and ev[-1].accepted and d.fingers == 3
+    # its coding answer completes the handshake: the frame the old display never saw goes
+    assert PeerHello() in h.receive_data(d.data_to_send(), 1.025)
+    assert not h.outstanding_frames and h.fingers == 3
     ev = d.receive_data(h.send_frame([11, 21, 31], 1.03), 1.03)
     assert ev == [ReportFrame(1, (FingerAngle(11), FingerAngle(21), FingerAngle(31)))]
 
