@@ -860,6 +860,9 @@ def _run(args: argparse.Namespace, log: logging.Logger, signals: app.StopSignals
                 "deferred_cycles": st.deferred_calls,
                 "stop_runs": st.stop_runs,
                 "silences": st.silences,
+                "stray_hello": st.stray_hellos,
+                "overrun_bytes": st.overrun_bytes,
+                "overruns": st.overruns,
             }
             if fingers > 1:
                 stats["fingers"] = fingers
