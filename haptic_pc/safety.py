@@ -16,7 +16,12 @@ once per cycle and in this order of precedence:
 4. **Safe start** (at start-up and after any of the above): nothing but the
    retracted, motor-off state until a valid command has arrived and it says
    the finger is outside every surface; then the force duty ramps from 0 to
-   its full value over ``ramp_s``.
+   its full value over ``ramp_s``. A finger held inside a surface when the
+   link comes back stays safe (it never re-engages a press in progress: the
+   drum is retracted away from it and cannot be brought back into contact
+   without pushing it); one message tells the operator to withdraw it, and
+   vr_pc's HUD says the same while it shows haptic_pc's mode as safe with the
+   finger inside (docs/faults.md).
 5. **Force clamp**: the duty never exceeds ``max_duty``; NaN becomes 0.
 
 Whatever passes is turned into an :class:`~shared.device.ActuatorCommand`
@@ -96,6 +101,7 @@ class SafetyMonitor:
         self.watchdog_tripped = False
         self._armed_at_s = 0.0
         self._safe_since_s: float | None = None
+        self._told_to_withdraw = False
         #: Messages for the operator since the last :meth:`take_events`.
         self.events: list[str] = []
 
@@ -193,8 +199,17 @@ class SafetyMonitor:
             if link_seen and outside_surfaces:
                 self.armed = True
                 self._armed_at_s = t_s
+                self._told_to_withdraw = False
                 self.events.append("armed: finger outside every surface; force ramping up")
             else:
+                if link_seen and not self._told_to_withdraw:
+                    # a held press after a link gap: it stays safe (motor off) until the
+                    # finger is out; say so once, the operator cannot guess it
+                    self._told_to_withdraw = True
+                    self.events.append(
+                        "the finger is inside a surface: withdraw it to re-arm (motor off, "
+                        "drum retracted until the display reports it outside)"
+                    )
                 why = (
                     "waiting for the first command"
                     if not link_seen

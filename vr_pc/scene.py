@@ -214,6 +214,12 @@ def link_line(link: LinkStatus) -> tuple[str, Color]:
     return f"link ok, last byte {ago}, invalid {link.invalid}", color
 
 
+def safe_inside(haptic_mode: str | None, state: ContactState | None) -> bool:
+    """haptic_pc is safe while the finger is inside the surface: it re-arms only once
+    the finger is withdrawn (after a link gap, a held press is never re-engaged)."""
+    return haptic_mode == "safe" and state is not None and state.in_contact
+
+
 def _command_text(state: ContactState) -> str:
     cmd = state.command
     if isinstance(cmd, PreContact):
@@ -277,7 +283,13 @@ def _readout(frame: Frame, layout: Layout, out: LayerBuilder) -> None:
     text(f"K {s.stiffness_n_per_m:.6g} N/m   B {s.damping_n_s_per_m:.6g} N·s/m")
     text(f"F_max {p.f_max_n:g} N   r {p.fingertip_length_m * 1e3:g} mm", DIM, 10, 5)
     mode = frame.link.haptic_mode
-    text(f"haptic-pc mode: {mode if mode else 'unknown'}", BAD if mode == "safe" else TEXT, 11, 10)
+    withdraw = "  - withdraw the finger to re-arm" if safe_inside(mode, st) else ""
+    text(
+        f"haptic-pc mode: {mode if mode else 'unknown'}{withdraw}",
+        BAD if mode == "safe" else TEXT,
+        11,
+        10,
+    )
     msg, color = link_line(frame.link)
     text(msg, color, 10)
     text(f"exchange {frame.link.exchange_hz:.0f} Hz   betas {frame.link.betas}", TEXT, 10, 5)

@@ -275,3 +275,14 @@ def test_screenshot_schedule_every_n_seconds_and_on_request():
     assert key_only.due(0.1, True)
     key_only.mark_saved(0.1)
     assert not key_only.due(0.2, True)
+
+
+@pytest.mark.parametrize(
+    ("beta", "mode", "told"),
+    [(71, "safe", True), (40, "safe", False), (71, "hold", False), (71, None, False)],
+)
+def test_the_hud_tells_a_finger_held_in_a_safe_device_to_withdraw(beta, mode, told):
+    link = ds.LinkStatus(handshaken=True, seconds_since_byte=0.0, haptic_mode=mode)
+    texts = _texts(sc.build_frame(_frame(beta, link=link)))
+    line = next(t for t in texts if t.startswith("haptic-pc mode:"))
+    assert line.endswith("withdraw the finger to re-arm") is told, line
