@@ -309,14 +309,19 @@ class StopSignals:
     waiting for ends and :func:`run_program` exits 130. From then on the
     callback is called with the signal's name (``"SIGTERM"``) and the run
     stops cleanly (exit 0). A no-op outside the main thread (a program run
-    from a test's thread).
+    from a test's thread). ``exiting``: the process ends when the block does
+    (the program itself, not a caller in the same process): the signals are
+    then ignored from the block's end, so a SIGTERM sent as a finished run
+    exits (vr-pc ending at haptic-pc's STOP while a script stops it too) cannot
+    turn its clean exit into a kill.
     """
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
-    def __init__(self) -> None:
+    def __init__(self, *, exiting: bool = False) -> None:
         self._on_stop: Callable[[str], None] | None = None
         self._old: dict[int, Any] = {}
+        self._exiting = exiting
 
     def _handler(self, signum: int, _frame: object) -> None:
         name = signal.Signals(signum).name
@@ -332,7 +337,7 @@ class StopSignals:
 
     def __exit__(self, *_exc: object) -> None:
         for sig, old in self._old.items():
-            signal.signal(sig, old)
+            signal.signal(sig, signal.SIG_IGN if self._exiting else old)
         self._old.clear()
 
     def on_stop(self, callback: Callable[[str], None]) -> None:
@@ -384,9 +389,25 @@ def unfreeze_garbage() -> None:
 # -- the whole life of a program --------------------------------------------------------------
 
 
+def loopback_port_refusal(port: str, side: str) -> str:
+    """The one line refusing a port that can only return our own bytes ("" if fine).
+
+    ``loop://`` (pyserial's loopback) echoes everything written to it: no peer can
+    ever be on the other end. haptic-pc also catches it (and a loopback plug) by the
+    echo of its HELLO; a display sends nothing first, so it is refused by name.
+    """
+    if port.strip().lower().startswith("loop://"):
+        return (
+            f"--port {port}: a loopback returns what {side} sends, no peer can be on it "
+            "(connect the two programs with tools/socat_pair.sh A B, or a null-modem cable)"
+        )
+    return ""
+
+
 class DisplayRun:
     """When a display's run is over: ``stop`` set (a signal), its link thread
-    ``finished``, ``seconds`` elapsed (None: no limit), or no HELLO counted by
+    ``finished``, ``seconds`` elapsed (None: no limit), the peer's STOP
+    (``peer_stopped()`` true: a clean stop, as in haptic-pc), or no HELLO counted by
     ``endpoint.stats.hellos_received`` within ``handshake_timeout_s`` (None: wait
     for ever; :attr:`handshake_failed` then says so, for :func:`display_outcome`).
     Times are ``time.monotonic`` seconds from construction."""
@@ -398,7 +419,10 @@ class DisplayRun:
         endpoint: Any,
         seconds: float | None,
         handshake_timeout_s: float | None,
+        *,
+        peer_stopped: Callable[[], bool] | None = None,
     ) -> None:
+        self.peer_stopped = peer_stopped
         self.stop, self.finished, self.endpoint = stop, finished, endpoint
         self.seconds, self.handshake_timeout_s = seconds, handshake_timeout_s
         self.started = time.monotonic()
@@ -409,6 +433,8 @@ class DisplayRun:
 
     def should_stop(self) -> bool:
         if self.stop.is_set() or self.finished.is_set():
+            return True
+        if self.peer_stopped is not None and self.peer_stopped():
             return True
         elapsed = self.elapsed_s()
         if self.seconds is not None and elapsed >= self.seconds:
@@ -469,7 +495,7 @@ def run_program(
         return int(exc.code or 0)
     with (
         program_logging(parser.prog, package, verbose=args.verbose, quiet=args.quiet) as log,
-        StopSignals() as signals,
+        StopSignals(exiting=argv is None) as signals,
     ):
         for alias in getattr(args, "deprecated", ()):
             log.warning("%s is deprecated: use --seconds", alias)

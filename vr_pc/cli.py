@@ -441,6 +441,10 @@ def resolve_mechanism(args: argparse.Namespace) -> MechanismConfig | None:
 
 def _start(args: argparse.Namespace, _log: logging.Logger, signals: app.StopSignals) -> int:
     """Settings (defaults, scene, flags, menu), then the run."""
+    loopback = app.loopback_port_refusal(args.port, "vr_pc")
+    if loopback:
+        log.error("%s", loopback)
+        return app.ExitCode.HANDSHAKE
     if args.no_window and args.screenshot:
         log.error("--screenshot needs a window (drop --no-window)")
         return app.ExitCode.CONFIG
@@ -613,7 +617,12 @@ def _run(
         log.info("answering on %s; waiting for HELLO from haptic_pc", args.port)
 
         run = app.DisplayRun(
-            stop, responder.finished, endpoint, app.run_seconds(args), args.handshake_timeout
+            stop,
+            responder.finished,
+            endpoint,
+            app.run_seconds(args),
+            args.handshake_timeout,
+            peer_stopped=lambda: responder.peer_stopped,
         )
         should_stop = run.should_stop
 
@@ -792,6 +801,8 @@ def _stats(responder: Responder, run_info: dict) -> dict:
         "invalid": stats.invalid,
         "invalid_by_byte": {str(k): v for k, v in stats.invalid_by_byte.items()},
         "hellos": stats.hellos_received,
+        "silences": stats.silences,
+        "peer_stopped": responder.peer_stopped,
         "reply_latency": lat.as_dict(),
     }
 

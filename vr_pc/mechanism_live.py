@@ -238,7 +238,12 @@ def run_mechanism(
             args.port,
         )
         run = app.DisplayRun(
-            stop, mlink.finished, endpoint, app.run_seconds(args), args.handshake_timeout
+            stop,
+            mlink.finished,
+            endpoint,
+            app.run_seconds(args),
+            args.handshake_timeout,
+            peer_stopped=lambda: mlink.peer_stopped,
         )
         should_stop = run.should_stop
 

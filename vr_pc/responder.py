@@ -333,7 +333,7 @@ class Responder:
         elif isinstance(ev, PeerStopped):
             self.peer_stopped = True
             self.hand.reset()  # the next beta must not be differenced across the pause
-            log.info("haptic_pc sent STOP")
+            log.info("haptic_pc sent STOP: a clean stop")
         elif isinstance(ev, PeerHello):
             self.peer_stopped = False
             self.refused = False  # a new session: its own offer decides
@@ -350,7 +350,8 @@ class Responder:
             )
         elif isinstance(ev, PeerSilent):
             self.peer_silent = True
-            log.warning("peer silent: no valid byte from haptic_pc for %.2f s", ev.silent_s)
+            if not self.peer_stopped:  # after a deliberate STOP, silence is expected
+                log.warning("peer silent: no valid byte from haptic_pc for %.2f s", ev.silent_s)
         elif isinstance(ev, PeerBack):
             self.peer_silent = False
             self.hand.reset()

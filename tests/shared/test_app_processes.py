@@ -70,7 +70,9 @@ def test_a_quiet_run_of_both_reports_stats_on_stdout_and_in_the_files(
     assert vr_ready.startswith(f"READY vr_pc port={b} pid={vr.pid} ")
     assert hp_ready.startswith(f"READY haptic_pc port={a} pid={hp.pid} controller=")
     assert hp.wait(60) == ExitCode.OK, hp.stderr()
-    vr.signal(signal.SIGTERM)  # vr-pc waits for haptic-pc to come back until told
+    # haptic-pc's STOP at its end is a clean stop of vr-pc too (issue 26: it used to
+    # wait for haptic-pc to come back until told); a SIGTERM as it exits changes nothing
+    vr.signal(signal.SIGTERM)
     assert vr.wait(20) == ExitCode.OK, vr.stderr()
     for child, path in ((hp, hp_stats), (vr, vr_stats)):
         stats = [ln for ln in child.lines if ln.startswith("STATS ")]

@@ -278,3 +278,39 @@ def test_port_held_by_cat_without_a_lock_exits_3_naming_it(socat_pair, spawn, vr
     err = vr.stderr()
     assert f"pid {cat.pid} (cat " in err and "without a lock" in err and "Traceback" not in err
     assert not [ln for ln in vr.lines if ln.startswith("READY")]
+
+
+@pytest.mark.parametrize("port", ["loop://", "LOOP://?logging=debug"])
+def test_a_loopback_port_is_refused_in_one_line(capsys, port):
+    """Issue 26: vr-pc waited for ever on loop:// for a HELLO that can never come."""
+    assert cli.main(["--port", port, "--no-window"]) == ExitCode.HANDSHAKE
+    err = capsys.readouterr()
+    lines = [ln for ln in err.err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "loopback returns what vr_pc sends" in lines[0], lines
+    assert err.out == ""  # no READY
+
+
+@pytest.mark.integration
+def test_stop_from_haptic_pc_ends_vr_pc_cleanly_and_silences_are_counted(
+    socat_pair, spawn, vrkit, tmp_path
+):
+    a, b = socat_pair
+    stats = tmp_path / "stats.json"
+    vr = spawn([*vrkit.VR, "--port", a, "--no-window", "--stats-json", str(stats)], name="vr")
+    vr.wait_for_line("READY", timeout_s=30)
+    peer = vrkit.Peer(b)
+    try:
+        peer.handshake()
+        assert peer.exchange(40) == 20
+        time.sleep(0.7)  # longer than vr-pc's watchdog (0.5 s): one silence
+        assert peer.exchange(41) == 19
+        peer.link.send(int(StatusCode.STOP))
+        assert vr.wait(10) == ExitCode.OK  # a clean stop, as in haptic-pc
+    finally:
+        peer.close()
+    err = vr.stderr()
+    assert err.count("haptic_pc sent STOP") == 1
+    # the silence before the STOP was said; after the deliberate STOP nothing is
+    assert err.count("peer silent") == 1 and err.index("peer silent") < err.index("sent STOP")
+    doc = json.loads(stats.read_text())
+    assert doc["silences"] == 1 and doc["peer_stopped"] is True and doc["betas"] == 2
