@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from shared.ranges import Range
+from shared.scene_schema import SIMULATION_TABLES, unknown_table
 
 from .device import SimulatedDevice
 from .effects import EFFECTS, EffectError, WorldBuild, build_effects
@@ -103,17 +104,7 @@ WALL_KEYS = {
 }
 #: Tables and keys a scene must state (everything else has a documented default).
 REQUIRED = {"scene": ("name",), "world": (), "operator": ("script",)}
-TOP_KEYS = (
-    "scene",
-    "world",
-    "finger",
-    "drum",
-    "wall",
-    "operator",
-    "effects",
-    "foot_switch",
-    "kill",
-)
+TOP_KEYS = SIMULATION_TABLES  # the names vr-pc checks too (shared.scene_schema)
 #: controllers a scene file can name (``experiments run`` drives the world as it is).
 KNOWN_CONTROLLERS = ("none",)
 
@@ -289,9 +280,9 @@ def parse_scene(raw: Mapping[str, Any], source: str = "scene") -> Scene:
 
 
 def _parse(raw: Mapping[str, Any]) -> Scene:
-    for key in raw:
-        if key not in TOP_KEYS:
-            raise SceneError(f"{key}: unknown table; known: {', '.join(TOP_KEYS)}")
+    bad = unknown_table(raw, TOP_KEYS)
+    if bad:
+        raise SceneError(bad)
     sc = raw.get("scene", {})
     if not isinstance(sc, Mapping):
         raise expected("scene", sc, "a table")

@@ -27,9 +27,11 @@ Scene files are TOML::
     alpha_max_deg = 50
     zone_depth_deg = 10.0
 
-Other tables (a shared scene may describe the operator or the device for
-haptic_pc) are ignored; unknown keys inside these two are errors, so a typo
-is not silently dropped.
+Other tables haptic_pc reads (a shared scene may describe the operator or the
+device) are ignored; a table neither program knows, and an unknown key inside
+these two or in ``[wall]``, is an error naming it (the names are
+:mod:`shared.scene_schema`'s, which haptic-pc checks too), so a typo is not
+silently dropped.
 
 The simulation's scene files (``scenes/*.toml``) describe the surface as a
 sampled ``[wall]`` instead; a file with a ``[wall]`` table and no
@@ -47,6 +49,14 @@ import sys
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
+
+from shared.scene_schema import (
+    DISPLAY_TABLES,
+    SIMULATION_TABLES,
+    WALL_KEYS,
+    unknown_key,
+    unknown_table,
+)
 
 from . import contact_model as cm
 from .contact_model import CODINGS, ContactParams, Surface
@@ -139,8 +149,7 @@ def ask_number(
             continue
         if above and value == lo:
             say(
-                f"  {question} must be greater than {_fmt(lo)}{u}. "
-                f"Please enter a number {span}{u}."
+                f"  {question} must be greater than {_fmt(lo)}{u}. Please enter a number {span}{u}."
             )
             continue
         if not lo <= value <= hi:
@@ -326,6 +335,13 @@ def load_scene_file(path: str, base: Settings = Settings()) -> Settings:
     surf = doc.get("surface", {})
     cont = doc.get("contact", {})
     wall = doc.get("wall")
+    # the tables haptic-pc reads are ignored here, but only names one of the two
+    # programs knows: a typo is refused by both with the same words
+    bad = unknown_table(doc, (*DISPLAY_TABLES, *SIMULATION_TABLES))
+    if not bad and isinstance(wall, dict):
+        bad = unknown_key("wall", wall, WALL_KEYS)
+    if bad:
+        raise SceneFileError(f"scene file {path!r}: {bad}")
     # where each value came from, for the messages: (table, key in the file)
     origin = {("surface", k): ("surface", k) for k in _SURFACE_KEYS}
     origin.update({("contact", k): ("contact", k) for k in _CONTACT_KEYS})
