@@ -49,6 +49,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from demo.checks import DEMO_RANGES, check_demo_args, range_type
 from demo.hand import finger_surfaces, finger_view, hand_operator_args, hand_summary
 from demo.mechanism import MechanismRunMixin, default_scene, format_mechanism_table
 from demo.readout import (
@@ -63,6 +64,7 @@ from demo.readout import (
 from demo.summary import find_presses, read_cycle_log, summarize_presses
 from haptic_pc.controllers import CONTROLLER_NAMES
 from haptic_pc.run_metadata import metadata_path, update_run_metadata
+from shared.ranges import OneLineParser
 
 HERE = Path(__file__).resolve().parent
 SOCAT_PAIR = HERE / "socat_pair.sh"  # shipped with the package
@@ -76,7 +78,7 @@ class DemoError(RuntimeError):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = OneLineParser(
         prog="./run demo",
         description=(
             "The DECAFF system end to end: haptic-pc (simulated device, scripted operator) "
@@ -86,11 +88,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--controller", choices=CONTROLLERS, default="decaff-a")
     p.add_argument("--compare", action="store_true", help="run " + ", ".join(COMPARE) + " in turn")
-    p.add_argument("--seconds", type=float, default=10.0, help="per run; 0 = until Ctrl-C")
-    p.add_argument("--surface", type=float, default=60.0, help="surface position, deg")
-    p.add_argument("--stiffness", type=float, default=7142.0, help="K, N/m")
-    p.add_argument("--damping", type=float, default=650.0, help="B, N s/m")
-    p.add_argument("--exchange-hz", type=float, default=29.0, help="exchange rate S, Hz")
+    def num(flag: str, default: float, text: str) -> None:
+        stated = DEMO_RANGES[flag].describe().replace("%", "%%")
+        p.add_argument(flag, type=range_type(flag), default=default, help=f"{text} ({stated})")
+
+    num("--seconds", 10.0, "per run; 0 = until Ctrl-C")
+    num("--surface", 60.0, "surface position, deg")
+    num("--stiffness", 7142.0, "K, N/m")
+    num("--damping", 650.0, "B, N s/m")
+    num("--exchange-hz", 29.0, "exchange rate S, Hz")
     p.add_argument(
         "--operator",
         default="tap",
@@ -107,7 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--pace", action="store_true", help="model the 9600-baud wire time")
     p.add_argument(
         "--fingers",
-        type=int,
+        type=range_type("--fingers"),
         default=1,
         help="fingers of the hand, 1..5 (2..5 travel in frames over the one cable; 1 is "
         "today's demo exactly)",
@@ -127,7 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--finger-stagger",
-        type=float,
+        type=range_type("--finger-stagger"),
         default=0.1,
         help="--fingers N: finger i starts its taps (i - 1) * S seconds after finger 1",
     )
@@ -140,7 +146,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--board-baud",
-        type=int,
+        type=range_type("--board-baud"),
         default=115200,
         help="--device firmata: the board's serial rate (paced: the wire time is modelled)",
     )
@@ -786,6 +792,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.surfaces and args.object:
         print("demo: --surfaces and --object exclude each other", file=sys.stderr)
+        return 2
+    problem = check_demo_args(args)  # before any run folder or process
+    if problem:
+        print(f"demo: {problem}", file=sys.stderr)
         return 2
     try:
         args.finger_surfaces = finger_surfaces(args.surface, args.fingers, args.surfaces)
