@@ -769,19 +769,8 @@ def run_controllers(args: argparse.Namespace, controllers) -> list[dict] | int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    # the numbers are checked as they are parsed, by the programs' own ranges (demo.checks)
     args = build_parser().parse_args(argv)
-    if not (math.isfinite(args.seconds) and args.seconds >= 0):
-        print("demo: --seconds must be a finite number >= 0", file=sys.stderr)
-        return 2
-    if not 0 <= args.surface <= 180:
-        print("demo: --surface must be in 0..180 deg", file=sys.stderr)
-        return 2
-    if not 1 <= args.fingers <= 5:
-        print("demo: --fingers must be in 1..5", file=sys.stderr)
-        return 2
-    if not (math.isfinite(args.finger_stagger) and 0 <= args.finger_stagger <= 10):
-        print("demo: --finger-stagger must be in 0..10 s", file=sys.stderr)
-        return 2
     if args.fingers > 1 and args.device != "simulated":
         print("demo: --fingers > 1 needs --device simulated (the board drives one finger)",
               file=sys.stderr)  # fmt: skip

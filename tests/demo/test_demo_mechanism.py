@@ -68,4 +68,5 @@ def test_a_scene_of_another_mechanism_is_refused_in_one_line(tmp_path) -> None:
     assert out.returncode == 2 and "--fingers" in out.stderr
     for bad in ("inf", "nan"):  # refused before any process starts
         out = _demo(tmp_path, "--mechanism", "rrr", "--seconds", bad, timeout=30)
-        assert out.returncode == 2 and "--seconds must be a finite number" in out.stderr
+        assert out.returncode == 2 and "argument --seconds: " in out.stderr
+        assert f"'{bad}' is not finite" in out.stderr and len(out.stderr.splitlines()) == 1
