@@ -602,7 +602,7 @@ def _run(args: argparse.Namespace, log: logging.Logger, signals: app.StopSignals
             alpha_max_deg=args.alpha_max,
         )
         config = CoreConfig(rate_hz=args.rate, exchange_every=every, safety=safety)
-        foot_script = parse_foot_switch_script(args.foot_switch)
+        foot_script = parse_foot_switch_script(args.foot_switch, app.run_seconds(args))
     except ValueError as exc:
         log.error("%s", exc)
         return app.ExitCode.CONFIG

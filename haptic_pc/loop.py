@@ -47,7 +47,7 @@ from typing import TextIO
 import numpy as np
 
 from protocol import LinkError
-from shared.app import ExitCode, freeze_garbage, unfreeze_garbage
+from shared.app import SECONDS_RANGE, ExitCode, freeze_garbage, unfreeze_garbage
 from shared.device import Device, DeviceError, EndOfInput, SensorReading, safe_command
 from shared.link import LinkLost
 
@@ -105,8 +105,15 @@ class InputOverrides:
         return state
 
 
-def parse_foot_switch_script(text: str) -> list[tuple[float, bool]]:
-    """``"2.0:up,3.5:down"`` -> ``[(2.0, False), (3.5, True)]`` (times in s)."""
+def parse_foot_switch_script(
+    text: str, run_s: float | None = None
+) -> list[tuple[float, bool]]:
+    """``"2.0:up,3.5:down"`` -> ``[(2.0, False), (3.5, True)]`` (times in s).
+
+    Each time is a finite number of seconds >= 0 and within a run of ``run_s``
+    seconds (None: until stopped, then within ``--seconds``' own limit): an event
+    the run never reaches is a typo, not a plan (``1e308:up`` used to be taken).
+    """
     out = []
     for part in filter(None, (p.strip() for p in text.split(","))):
         t, _, state = part.partition(":")
@@ -118,7 +125,13 @@ def parse_foot_switch_script(text: str) -> list[tuple[float, bool]]:
         except ValueError:
             raise ValueError(f"foot switch event {part!r}: {t!r} is not a time in s") from None
         if not (math.isfinite(ts) and ts >= 0):
-            raise ValueError(f"foot switch event {part!r}: time must be >= 0")
+            raise ValueError(f"foot switch event {part!r}: time must be a finite number >= 0 s")
+        end = SECONDS_RANGE.hi if run_s is None else run_s
+        if ts > end:
+            raise ValueError(
+                f"foot switch event {part!r}: {ts:g} s is after the run's end "
+                + (f"(--seconds {run_s:g})" if run_s is not None else f"(at most {end:g} s)")
+            )
         out.append((ts, state in ("down", "pressed")))
     return sorted(out)
 

@@ -178,7 +178,7 @@ def run_mechanism(
     )
     codes = protocol.joint_codes(mech)
     try:
-        foot_script = parse_foot_switch_script(args.foot_switch)
+        foot_script = parse_foot_switch_script(args.foot_switch, app.run_seconds(args))
         fault = (
             None if args.joint_fault is None else _joint_fault(args.joint_fault, len(codes), codes)
         )

@@ -106,9 +106,14 @@ def test_input_overrides_and_foot_switch_script(scripted_device, nominal_cal):
     assert ov.apply(dev.read(1.2)).foot_switch_pressed
     ov.kill = True
     assert ov.apply(dev.read(1.3)).kill
-    for bad in ("1.0", "x:up", "-1:up", "1:sideways"):
+    for bad in ("1.0", "x:up", "-1:up", "1:sideways", "nan:up", "inf:down", "1e308:up", ":up"):
         with pytest.raises(ValueError):
             parse_foot_switch_script(bad)
+    # within the run: an event after --seconds is refused, one at its end taken
+    assert parse_foot_switch_script("5:up", 5.0) == [(5.0, False)]
+    assert parse_foot_switch_script("1e5:up", None) == [(1e5, False)]  # until stopped
+    with pytest.raises(ValueError, match="after the run's end"):
+        parse_foot_switch_script("5.01:up", 5.0)
 
 
 def test_loop_stats_summary():
