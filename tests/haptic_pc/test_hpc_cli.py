@@ -129,7 +129,15 @@ def test_full_run_against_vr_pc(socat_pair, spawn, tmp_path) -> None:
     assert meta["operator"] == "slow" and meta["operator_params"]["target_deg"] == 90
     assert meta["version"] == "0.1.0" and meta["surface_from"] is None
     assert meta["surface_deg"] is None  # vr-pc's, not on the wire; no --scene here
-    # replay the recorded run, with the same calibration, against the same peer
+    # vr-pc ended at haptic-pc's STOP (a clean stop in both programs, issue 26) ...
+    assert vr.wait(10) == 0, vr.stderr()
+    # ... so the recorded run is replayed, with the same calibration, against a new one
+    vr2 = spawn(
+        [*VR, "--port", b, "--surface", "60", "--stiffness", "7142", "--damping", "650",
+         "--no-window"],
+        name="vr2",
+    )  # fmt: skip
+    vr2.wait_for_line("READY", timeout_s=30)
     hp2 = spawn(
         [*HAPTIC, "--port", a, "--device", "replay", "--replay-log", str(log),
          "--calibration", str(cal), "--seconds", "0"],
