@@ -622,7 +622,9 @@ def _run(
             endpoint,
             app.run_seconds(args),
             args.handshake_timeout,
-            peer_stopped=lambda: responder.peer_stopped,
+            # haptic_pc's STOP ends the run cleanly (as it ends haptic-pc's); a refused
+            # session's does not: the display waits for a haptic_pc of its count
+            peer_stopped=lambda: responder.peer_stopped and not responder.refused,
         )
         should_stop = run.should_stop
 

@@ -237,13 +237,10 @@ def run_mechanism(
             config.name,
             args.port,
         )
+        # (a mechanism display serves one haptic_pc session after another, each coding
+        # in turn: a STOP ends the session, not the display)
         run = app.DisplayRun(
-            stop,
-            mlink.finished,
-            endpoint,
-            app.run_seconds(args),
-            args.handshake_timeout,
-            peer_stopped=lambda: mlink.peer_stopped,
+            stop, mlink.finished, endpoint, app.run_seconds(args), args.handshake_timeout
         )
         should_stop = run.should_stop
 
