@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import copy
 import logging
+import math
 import sys
 from collections.abc import Sequence
 
@@ -225,9 +226,10 @@ def build_parser() -> argparse.ArgumentParser:
         type=_finger_item,
         action="append",
         default=[],
-        metavar="I:T",
-        help="simulated fault: finger I's (1..N) bend pot reads 6 V (out of range) from T s on "
-        "(repeatable; a test of channel isolation)",
+        metavar="I:T[:KIND]",
+        help="simulated fault: finger I's (1..N) bend pot fails from T s on (repeatable; a test "
+        "of channel isolation): KIND rail (default: reads 6 V, a broken wire), nan (a dead "
+        "ADC channel), low (reads -1 V)",
     )
 
     mech = p.add_argument_group(
@@ -469,6 +471,11 @@ def _hand_problem(args: argparse.Namespace) -> str:
             return f"{flag}: finger {bad[0] + 1} does not exist with --fingers {n} (fingers 1..{n})"
     if args.sensor_fault and args.device != "simulated":
         return "--sensor-fault needs the simulated device"
+    for i, rest in args.sensor_fault:
+        try:
+            _sensor_fault(i, rest)
+        except ValueError as exc:
+            return str(exc)
     if n == 1:
         return ""
     if args.device != "simulated":
@@ -501,8 +508,8 @@ def _open_hand(args: argparse.Namespace, options: dict[str, object]):
         params = {**base, **operator_params(args.operator, pairs)} if pairs else base
         scripts.append(make_operator(args.operator, **params))
     hooks: list[list] = [[] for _ in range(args.fingers)]
-    for i, t_text in args.sensor_fault:
-        hooks[i].append(_pot_fault(FLAG_RANGES_FAULT.check(f"--sensor-fault {i + 1}:T", t_text)))
+    for i, rest in args.sensor_fault:
+        hooks[i].append(_pot_fault(*_sensor_fault(i, rest)))
     world = {k: v for k, v in options.items() if k == "slew_limit_m_per_s"}
     return staggered_hand(scripts, stagger_s=args.finger_stagger, sensor_hooks=hooks, **world)
 
@@ -511,11 +518,29 @@ def _open_hand(args: argparse.Namespace, options: dict[str, object]):
 FLAG_RANGES_FAULT = Range(0, 3600, "s")
 
 
-def _pot_fault(from_s: float):
-    """A sensor hook: the bend pot (channel 0) reads 6 V, out of range, from ``from_s`` on."""
+#: What a --sensor-fault KIND makes the bend pot read, V.
+SENSOR_FAULT_VOLTS = {"rail": 6.0, "nan": math.nan, "low": -1.0}
+
+
+def _sensor_fault(i: int, rest: str) -> tuple[float, str]:
+    """``T[:KIND]`` of finger ``i``'s --sensor-fault: (from s, kind). Raises ValueError."""
+    t_text, _, kind = rest.partition(":")
+    kind = kind.strip().lower() or "rail"
+    if kind not in SENSOR_FAULT_VOLTS:
+        raise ValueError(
+            f"--sensor-fault {i + 1}:{rest}: unknown kind {kind!r}; known: "
+            + ", ".join(SENSOR_FAULT_VOLTS)
+        )
+    return FLAG_RANGES_FAULT.check(f"--sensor-fault {i + 1}:T", t_text), kind
+
+
+def _pot_fault(from_s: float, kind: str = "rail"):
+    """A sensor hook: the bend pot (channel 0) reads ``SENSOR_FAULT_VOLTS[kind]`` from
+    ``from_s`` on."""
+    bad = SENSOR_FAULT_VOLTS[kind]
 
     def hook(volts: float, channel: int, t_s: float) -> float:
-        return 6.0 if channel == 0 and t_s >= from_s else volts
+        return bad if channel == 0 and t_s >= from_s else volts
 
     return hook
 

@@ -67,6 +67,7 @@ MODE_CODES = {
 class ChannelCheck:
     """One finger channel's plausibility check, before its core sees the reading.
 
+    * **not a number**: a NaN or infinite reading of either pot (a dead ADC channel);
     * **out of range**: the bend pot beyond its calibrated span by more than
       ``margin_deg`` worth of volts (a broken wire reads the rail; the
       calibration would clamp it to a plausible 0 or 180 deg), or the drum pot
@@ -104,10 +105,14 @@ class ChannelCheck:
         if self.latched:
             return self.latched
         lo, hi = self._finger_v
-        if math.isfinite(finger_v) and not lo <= finger_v <= hi:
+        if not (isinstance(finger_v, (int, float)) and math.isfinite(finger_v)):
+            return f"bend pot reading is not a number ({finger_v!r})"
+        if not (isinstance(drum_v, (int, float)) and math.isfinite(drum_v)):
+            return f"drum pot reading is not a number ({drum_v!r})"
+        if not lo <= finger_v <= hi:
             return f"bend pot out of range: {finger_v:.3f} V outside {lo:.3f}..{hi:.3f} V"
         lo, hi = self._drum_v
-        if math.isfinite(drum_v) and not lo <= drum_v <= hi:
+        if not lo <= drum_v <= hi:
             return f"drum pot out of range: {drum_v:.3f} V outside {lo:.3f}..{hi:.3f} V"
         far = (
             last is not None

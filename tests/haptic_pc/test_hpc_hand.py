@@ -447,3 +447,27 @@ def test_terminal_and_scripted_pedal_act_on_the_whole_hand() -> None:
     ov = InputOverrides(kill=True)
     assert all(ov.apply(reading).finger(i).kill for i in range(3))
     assert InputOverrides().apply(reading) is reading
+
+
+@pytest.mark.parametrize("kind", ["rail", "nan", "low"])
+def test_every_sensor_fault_kind_is_a_channel_fault_of_that_finger(calibration, kind) -> None:
+    """Issue 26: a NaN pot left ``channel_fault`` at 0 (the core went safe on its own);
+    every kind --sensor-fault injects is now the channel's fault, finger 1's alone."""
+    from haptic_pc.cli import _pot_fault, _sensor_fault
+
+    from_s, got = _sensor_fault(0, f"0.3:{kind}")
+    assert (from_s, got) == (0.3, kind)
+    device = staggered_hand(tap_scripts(), sensor_hooks=[[_pot_fault(from_s, kind)], [], []])
+    rig = Rig(hand_core(calibration, device), device)
+    rig.run(0.6)
+    faults = [r.channel_faults for r in rig.results if r.t_s >= from_s]
+    assert faults and all(f and f[0] and not f[1] and not f[2] for f in faults), faults[:3]
+    assert all(r.command.mode is DriveMode.OFF for r in rig.finger(0, from_s))
+
+
+@pytest.mark.parametrize("bad", ["0.3:stuk", "x:rail", "nan:rail", "-1", ""])
+def test_a_bad_sensor_fault_is_refused(bad) -> None:
+    from haptic_pc.cli import _sensor_fault
+
+    with pytest.raises(ValueError, match="--sensor-fault 2"):
+        _sensor_fault(1, bad)
