@@ -135,3 +135,16 @@ def test_no_bound_no_overrun() -> None:
     h, _ = session(max_bytes_per_call=64)
     h.receive_data(bytes([10] * 5000), 0.1)
     assert h.stats.overrun_bytes == 0 and h.buffered == 5000 - 64
+
+
+def test_the_endpoint_bounds_the_backlog_by_the_wire_time_of_the_watchdog() -> None:
+    from shared.endpoint import Endpoint
+    from shared.link import memory_link_pair
+
+    a, b = memory_link_pair()
+    ep = Endpoint(b, HapticConnection())
+    assert ep.bound_backlog(0.25) == 240  # 0.25 s of a 9600-baud 8N1 wire (1.04 ms a byte)
+    assert ep.connection.max_backlog_bytes == 240
+    b.baudrate = 115200
+    assert ep.bound_backlog(0.25) == 2880
+    assert ep.bound_backlog(0.0001) == ep.connection.max_bytes_per_call  # never below one call
