@@ -12,7 +12,9 @@ once per cycle and in this order of precedence:
    the drum is retracted to ``beta + alpha_max`` under position control
    (moving away from the finger, it cannot push it) for ``retract_s``, then
    the motor is switched off. A message says so; recovery is automatic when
-   valid bytes return (through the safe start below).
+   valid bytes return (through the safe start below). A retract begun is
+   finished (the motor stays on, driving the drum to its retract target, for
+   the rest of ``retract_s``) even when the link returns sooner.
 4. **Safe start** (at start-up and after any of the above): nothing but the
    retracted, motor-off state until a valid command has arrived and it says
    the finger is outside every surface; then the force duty ramps from 0 to
@@ -199,6 +201,7 @@ class SafetyMonitor:
             if link_seen and outside_surfaces:
                 self.armed = True
                 self._armed_at_s = t_s
+                self._safe_since_s = None
                 self._told_to_withdraw = False
                 self.events.append("armed: finger outside every surface; force ramping up")
             else:
@@ -215,8 +218,18 @@ class SafetyMonitor:
                     if not link_seen
                     else ("waiting for the finger to leave the surface")
                 )
+                # a retract the watchdog began finishes even when the link is back before
+                # it did: cutting the motor mid-swing let the drum coast past 180 deg
+                since = self._safe_since_s
+                retracting = since is not None and t_s - since < c.retract_s
                 return SafetyDecision(
-                    ControlOutput(ControlMode.SAFE, retract), False, False, 0.0, False, False, why
+                    ControlOutput(ControlMode.SAFE, retract),
+                    retracting,
+                    False,
+                    0.0,
+                    False,
+                    False,
+                    why,
                 )
 
         ramp = 1.0 if c.ramp_s <= 0 else min(1.0, max(0.0, (t_s - self._armed_at_s) / c.ramp_s))

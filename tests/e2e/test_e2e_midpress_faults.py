@@ -29,6 +29,7 @@ from __future__ import annotations
 import json
 import signal
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -109,7 +110,7 @@ def _system(d: Path, operator: list[str], seconds: float, script) -> FaultRun:
         procs.append(hp)
         hp.wait_for_line("READY", 30)
         times: dict[str, float] = {}
-        script(relay, vr, log, times)
+        script(relay, vr, hp, log, times)
         assert hp.proc.wait(seconds + 60) == 0, hp.stderr()[-3000:]
         assert vr.stop() == 0, vr.stderr()[-3000:]
         assert relay.stop() == 0, relay.stderr()[-3000:]
@@ -121,7 +122,7 @@ def _system(d: Path, operator: list[str], seconds: float, script) -> FaultRun:
             p.stop()
 
 
-def _held_script(relay: _Proc, vr: _Proc, log: Path, times: dict) -> None:
+def _held_script(relay: _Proc, vr: _Proc, hp: _Proc, log: Path, times: dict) -> None:
     times["hello"] = _held_for(log, 0.5)
     relay.signal(signal.SIGUSR1)
     # the flood once the HELLO's coding window is over (it is counted stray by then)
@@ -133,11 +134,19 @@ def _held_script(relay: _Proc, vr: _Proc, log: Path, times: dict) -> None:
     _freeze(vr, log, 1.3, times, "freeze_1300ms")
 
 
-def _tap_script(relay: _Proc, vr: _Proc, log: Path, times: dict) -> None:
+def _tap_script(relay: _Proc, vr: _Proc, hp: _Proc, log: Path, times: dict) -> None:
     t = _held_for(log, 0.05)
     _freeze(vr, log, 0.08, times, "freeze_80ms")
     _until(log, max(t, times["freeze_80ms_end"]) + 1.0, "taps after the short freeze")
     _freeze(vr, log, 1.3, times, "freeze_1300ms")
+
+
+def _stall_script(relay: _Proc, vr: _Proc, hp: _Proc, log: Path, times: dict) -> None:
+    # haptic-pc's own stall mid-press: its log stops, so the wall clock times it
+    times["stall"] = _held_for(log, 0.3)
+    hp.signal(signal.SIGSTOP)
+    time.sleep(0.5)
+    hp.signal(signal.SIGCONT)
 
 
 @pytest.fixture(scope="module")
@@ -266,7 +275,23 @@ def test_freezes_while_tapping_the_first_press_after_stops_at_the_wall(tapped) -
     presses = _presses(beta, [i for i in after if i >= k_back])
     assert presses, "no press after the link came back"
     assert presses[0] <= 1.0, presses
-    assert "armed: finger outside" in tapped.haptic_err.split("link recovered")[-1]
+    assert "armed: finger outside" in tapped.haptic_err.split("link recovered")[1]
     _no_drum_past_its_range(tapped)
     print(f"freezes, tapped: presses after 80 ms {max(_presses(beta, short)):.2f} deg, "
           f"after 1.3 s first {presses[0]:.2f} deg, then {presses[1:4]}")  # fmt: skip
+
+
+def test_haptic_pcs_own_stall_mid_press_never_lets_the_drum_coast_past_its_range(
+    tmp_path,
+) -> None:
+    """haptic-pc SIGSTOPped 0.5 s in a held press: on waking its watchdog trips and vr-pc's
+    bytes are back within ~30 ms; the retract it began runs to its end (the motor was cut
+    mid-swing and the drum coasted to 187.8 deg, issue 26)."""
+    run = _system(tmp_path / "run", ["--operator", "hold"], 2.5, _stall_script)
+    rows = run.rows
+    wd = rows.flags("watchdog")
+    stalled = _window(rows, run.times["stall"], rows.floats("t_s")[-1])
+    k = next(i for i in stalled if wd[i])  # the stall tripped the watchdog
+    assert any(not wd[i] for i in stalled if i > k)  # and the link came back
+    _no_drum_past_its_range(run)
+    print(f"haptic-pc stall: max drum {max(rows.floats('drum_deg')[k:]):.2f} deg after it")

@@ -223,3 +223,26 @@ def test_mode_is_reported_to_the_display_when_it_changes(scripted_device) -> Non
         config=CoreConfig(exchange_every=10, report_mode=False),
     )
     assert quiet.cycle(reading(0.0, 20.0)).mode_report is None
+
+
+def test_a_retract_begun_by_the_watchdog_finishes_when_the_link_returns_sooner() -> None:
+    """Issue 26: haptic-pc's own 0.5 s stall ended with the link back 27 ms into the
+    retract; the motor was cut mid-swing and the drum coasted to 187.8 deg. The retract
+    now runs its --retract time (position control, toward beta + 50 clamped to 180)."""
+    retract = 0.3
+    core = _armed_core_in_force(watchdog_s=0.05, retract_s=retract)
+    k = 3
+    while not (r := core.cycle(reading(k * DT, 61.0))).watchdog:
+        k += 1
+    trip = k * DT
+    # the finger still pressed (a force code): the link is back, not yet armed
+    after = [core.cycle(reading(trip + j * DT, 61.0), [Force(100)] if j >= 20 else [])
+             for j in range(1, 400)]  # fmt: skip
+    assert not after[25].watchdog and not after[25].armed  # recovered, waiting
+    for j, r in enumerate(after, start=1):
+        t = trip + j * DT
+        if t - trip < retract - DT:  # the retract runs on: drum driven, never coasting free
+            assert r.command.mode is DriveMode.POSITION and r.command.motor_on, j
+            assert r.gamma_deg == pytest.approx(min(61.0 + 50.0, 180.0))
+        elif t - trip > retract + DT:
+            assert r.command.mode is DriveMode.OFF, j  # then the motor off, as before
