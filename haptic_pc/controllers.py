@@ -366,10 +366,15 @@ class DecaffA(_ContactLaw, Controller):
       (eq. 3.5) and at ``F = 0 %`` (the last degree before the surface).
     * ``0 < F < 100``: force control, ``Phi = F / 100`` (eqs. 3.6, 3.8).
     * When alpha grows past alpha_star again the latch is released (back to
-      eq. 3.2). A force code with no latch (the finger was already inside
-      when the first command came: at start-up, or after the link recovered
-      mid-press) holds the drum at ``beta_sent`` *provisionally*: the finger's
-      place, not the surface's. The next pre-contact code replaces it with a
+      eq. 3.2). A force code with no latch after a pre-contact code (the
+      finger crossed alpha* and the surface within one exchange) latches where
+      that code placed the surface, ``beta_ref + alpha``: information that
+      places the wall, never the finger's beta at the moment the force code
+      came. With no pre-contact code since the reset (the finger was already
+      inside when the first command came: at start-up, or after the link
+      recovered mid-press, while the safe start keeps the motor off) it holds
+      the drum at ``beta_sent`` *provisionally*: the finger's place, not the
+      surface's. The next pre-contact code replaces it with a
       latch from that fresh exchange (eq. 3.3), so a press interrupted by a
       link fault never leaves the surface latched inside itself (a tap that
       rests exactly at alpha* would otherwise never release it).
@@ -443,7 +448,15 @@ class DecaffA(_ContactLaw, Controller):
             self._alpha = a
             self._beta_ref = beta
         elif isinstance(msg, Force) and self.latched_deg is None:
-            self.latched_deg, self.provisional = beta, True
+            if self._alpha is not None and self._alpha < self.alpha_max_deg:
+                # the finger got in within one exchange (alpha was still > alpha*): the
+                # wall is where the last pre-contact code placed it, never the finger's
+                # place at the moment the force code came (that put it inside itself)
+                self.latched_deg = self._beta_ref + self._alpha
+            else:
+                # no alpha since the reset (start-up, a recovery mid-press: the safe start
+                # holds the motor off until a pre-contact code replaces this)
+                self.latched_deg, self.provisional = beta, True
 
     def output(self, finger: FingerState) -> ControlOutput:
         f = self._last.force

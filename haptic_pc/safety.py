@@ -104,6 +104,8 @@ class SafetyMonitor:
         self._armed_at_s = 0.0
         self._safe_since_s: float | None = None
         self._told_to_withdraw = False
+        #: the link came back after a watchdog trip and the safe start has not re-armed
+        self._after_gap = False
         #: Messages for the operator since the last :meth:`take_events`.
         self.events: list[str] = []
 
@@ -195,6 +197,7 @@ class SafetyMonitor:
             )
         if self.watchdog_tripped and not silent:
             self.watchdog_tripped = False
+            self._after_gap = True
             self.events.append("link recovered: valid bytes again; re-arming (safe start)")
 
         if not self.armed:
@@ -202,10 +205,10 @@ class SafetyMonitor:
                 self.armed = True
                 self._armed_at_s = t_s
                 self._safe_since_s = None
-                self._told_to_withdraw = False
+                self._told_to_withdraw = self._after_gap = False
                 self.events.append("armed: finger outside every surface; force ramping up")
             else:
-                if link_seen and not self._told_to_withdraw:
+                if self._after_gap and not self._told_to_withdraw:
                     # a held press after a link gap: it stays safe (motor off) until the
                     # finger is out; say so once, the operator cannot guess it
                     self._told_to_withdraw = True

@@ -258,3 +258,21 @@ def test_make_controller_names() -> None:
         assert make_controller(name).name == name
     with pytest.raises(ValueError, match="choose from"):
         make_controller("pid")
+
+
+def test_decaff_a_a_force_code_straight_after_free_motion_latches_where_alpha_placed_it() -> None:
+    """Issue 26: the wall was latched at the finger's beta when a force code came first
+    (64 deg, inside a 60 deg surface); it is placed by the last alpha instead."""
+    from haptic_pc.controllers import DecaffA, ExchangeContext
+    from protocol import Force, PreContact
+
+    c = DecaffA()
+    c.on_surface_class(True)
+    c.on_command(PreContact(40), ExchangeContext(20.0, 20.0, 500.0, 0.034, (20.0,)))
+    assert c.latched_deg is None  # 40 deg away (alpha* 30): free
+    c.on_command(Force(100), ExchangeContext(64.0, 64.0, 500.0, 0.034, (20.0, 64.0)))
+    assert c.latched_deg == 60.0 and not c.provisional
+    # no alpha at all since the reset: provisional at the finger (the safe start holds it)
+    c.reset()
+    c.on_command(Force(100), ExchangeContext(64.0, 64.0, 0.0, 0.034, (64.0,)))
+    assert c.latched_deg == 64.0 and c.provisional
