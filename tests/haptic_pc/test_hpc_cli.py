@@ -89,12 +89,14 @@ def test_no_peer_handshake_timeout_exits_6(socat_pair, spawn) -> None:
 @pytest.mark.integration
 def test_full_run_against_vr_pc(socat_pair, spawn, tmp_path) -> None:
     a, b = socat_pair
-    vr = spawn(
-        [*VR, "--port", b, "--surface", "60", "--stiffness", "7142", "--damping", "650",
-         "--no-window"],
-        name="vr",
-    )  # fmt: skip
-    vr.wait_for_line("READY", timeout_s=30)
+
+    def start_vr(name: str):
+        vr = spawn([*VR, "--port", b, "--surface", "60", "--stiffness", "7142", "--damping",
+                    "650", "--no-window"], name=name)  # fmt: skip
+        vr.wait_for_line("READY", timeout_s=30)
+        return vr
+
+    vr = start_vr("vr")
     log = tmp_path / "run.csv"
     cal = tmp_path / "cal.json"
     hp = spawn(
@@ -132,12 +134,7 @@ def test_full_run_against_vr_pc(socat_pair, spawn, tmp_path) -> None:
     # vr-pc ended at haptic-pc's STOP (a clean stop in both programs, issue 26) ...
     assert vr.wait(10) == 0, vr.stderr()
     # ... so the recorded run is replayed, with the same calibration, against a new one
-    vr2 = spawn(
-        [*VR, "--port", b, "--surface", "60", "--stiffness", "7142", "--damping", "650",
-         "--no-window"],
-        name="vr2",
-    )  # fmt: skip
-    vr2.wait_for_line("READY", timeout_s=30)
+    start_vr("vr2")
     hp2 = spawn(
         [*HAPTIC, "--port", a, "--device", "replay", "--replay-log", str(log),
          "--calibration", str(cal), "--seconds", "0"],
