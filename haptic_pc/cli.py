@@ -471,6 +471,9 @@ def _hand_problem(args: argparse.Namespace) -> str:
             return f"{flag}: finger {bad[0] + 1} does not exist with --fingers {n} (fingers 1..{n})"
     if args.sensor_fault and args.device != "simulated":
         return "--sensor-fault needs the simulated device"
+    if args.sensor_fault and n == 1:
+        # (it was taken and ignored: the one-finger device has no sensor hooks)
+        return "--sensor-fault is a test of channel isolation: it needs --fingers 2..5"
     for i, rest in args.sensor_fault:
         try:
             _sensor_fault(i, rest)

@@ -53,6 +53,9 @@ def test_bad_finger_counts_exit_2_naming_the_flag(capsys, value) -> None:
         (["--fingers", "2", "--finger-param", "1:press_deg=500"], "press_deg"),
         (["--fingers", "2", "--finger-param", "1:bogus=1"], "bogus"),
         (["--fingers", "2", "--sensor-fault", "1:soon"], "--sensor-fault 1"),
+        (["--fingers", "2", "--sensor-fault", "1:0.5:stuk"], "unknown kind 'stuk'"),
+        (["--fingers", "2", "--sensor-fault", "2:inf:nan"], "--sensor-fault 2:T"),
+        (["--sensor-fault", "1:0.5"], "it needs --fingers 2..5"),  # was taken and ignored
         (["--fingers", "2", "--calibrate", "nominal"], "calibrated scripted"),
     ],
 )
