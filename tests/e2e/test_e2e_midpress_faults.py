@@ -6,7 +6,7 @@ signal), so the fault comes from the display's side of the line while both
 programs run unchanged. DECAFF-A, the rigid surface at 60 deg.
 
 One held press (the hold operator: a press to 70 deg, held; the drum holds
-the finger at the wall) takes four faults in turn, each once the previous
+the finger at the wall) takes five faults in turn, each once the previous
 one is over (module scope: one run, each test reads its own window):
 
 1. one stray HELLO byte: the wall stays latched at 60 deg, the finger goes no
@@ -14,9 +14,12 @@ one is over (module scope: one run, each test reads its own window):
 2. a 5 s flood of invalid bytes: no watchdog trip, the drum does not move, the
    loop keeps >= 95 % of its rate before the flood;
 3. vr-pc frozen 80 ms (SIGSTOP, shorter than the watchdog): nothing changes;
-4. vr-pc frozen 1.3 s: the watchdog trips, the drum retracts, and the finger,
-   still pressing, stays safe to the end with one instruction to withdraw it
-   (docs/faults.md: a held press is never re-engaged).
+4. haptic-pc itself stalled 0.5 s: its watchdog trips on waking, the retract
+   runs to its end though vr-pc's bytes are back at once (the drum never
+   coasts past 180 deg), and the finger, still pressing, stays safe with one
+   instruction to withdraw it (docs/faults.md: a held press is never
+   re-engaged);
+5. vr-pc frozen 1.3 s: the watchdog trips again; safe through it, to the end.
 
 A tapping finger takes the two freezes too: after the 1.3 s one it re-arms
 outside the surface and its first press stops within 1 deg of the wall.
@@ -130,8 +133,14 @@ def _held_script(relay: _Proc, vr: _Proc, hp: _Proc, log: Path, times: dict) -> 
     relay.signal(signal.SIGUSR2)
     times["flood_end"] = _until(log, times["flood"] + FLOOD_S + 0.3, "the flood's end")
     _freeze(vr, log, 0.08, times, "freeze_80ms")
-    _until(log, times["freeze_80ms_end"] + 0.5, "a hold after the short freeze")
+    times["stall"] = _until(log, times["freeze_80ms_end"] + 0.5, "a hold after it")
+    # haptic-pc's own stall: its log stops, so the wall clock times it
+    hp.signal(signal.SIGSTOP)
+    time.sleep(0.5)
+    hp.signal(signal.SIGCONT)
+    t = _until(log, times["stall"] + 0.6, "the loop after its stall")
     _freeze(vr, log, 1.3, times, "freeze_1300ms")
+    assert times["freeze_1300ms"] >= t
 
 
 def _tap_script(relay: _Proc, vr: _Proc, hp: _Proc, log: Path, times: dict) -> None:
@@ -141,17 +150,9 @@ def _tap_script(relay: _Proc, vr: _Proc, hp: _Proc, log: Path, times: dict) -> N
     _freeze(vr, log, 1.3, times, "freeze_1300ms")
 
 
-def _stall_script(relay: _Proc, vr: _Proc, hp: _Proc, log: Path, times: dict) -> None:
-    # haptic-pc's own stall mid-press: its log stops, so the wall clock times it
-    times["stall"] = _held_for(log, 0.3)
-    hp.signal(signal.SIGSTOP)
-    time.sleep(0.5)
-    hp.signal(signal.SIGCONT)
-
-
 @pytest.fixture(scope="module")
 def held(tmp_path_factory) -> FaultRun:
-    return _system(tmp_path_factory.mktemp("held") / "run", ["--operator", "hold"], 12.5,
+    return _system(tmp_path_factory.mktemp("held") / "run", ["--operator", "hold"], 14.0,
                    _held_script)  # fmt: skip
 
 
@@ -220,7 +221,7 @@ def test_an_80_ms_freeze_during_hold_changes_nothing(held) -> None:
     rows, t0 = held.rows, held.times["freeze_80ms"]
     beta, modes = rows.floats("beta_deg"), rows.cols["mode"]
     before = _window(rows, t0 - 0.5, t0)
-    after = _window(rows, t0, held.times["freeze_1300ms"])
+    after = _window(rows, t0, held.times["stall"])
     assert not any(rows.flags("watchdog")[i] for i in after)
     assert all(modes[i] == "hold" for i in after)
     grew = max(beta[i] for i in after) - max(beta[i] for i in before)
@@ -228,7 +229,27 @@ def test_an_80_ms_freeze_during_hold_changes_nothing(held) -> None:
     print(f"80 ms freeze, held: deepest grew {grew:+.2f} deg")
 
 
+def test_haptic_pcs_own_stall_mid_press_never_lets_the_drum_coast_past_its_range(held) -> None:
+    """haptic-pc SIGSTOPped 0.5 s in the held press: on waking its watchdog trips and
+    vr-pc's bytes are back within ~30 ms; the retract it began runs to its end (the motor
+    was cut mid-swing and the drum coasted to 187.8 deg, issue 26), then the finger, still
+    pressing, stays safe until withdrawn."""
+    rows = held.rows
+    wd, drum = rows.flags("watchdog"), rows.floats("drum_deg")
+    stalled = _window(rows, held.times["stall"], held.times["freeze_1300ms"])
+    k = next(i for i in stalled if wd[i])  # the stall tripped the watchdog
+    k_back = next(i for i in stalled if i > k and not wd[i])  # and the link came back
+    assert all(rows.cols["mode"][i] == "safe" for i in stalled if i >= k)
+    assert held.haptic_err.count("withdraw it to re-arm") == 1  # said once, at the first gap
+    _no_drum_past_its_range(held)
+    t = rows.floats("t_s")
+    print(f"haptic-pc stall: link back {t[k_back] - t[k]:.3f} s after the trip, max drum "
+          f"{max(drum[i] for i in stalled):.2f} deg")  # fmt: skip
+
+
 def test_a_1300_ms_freeze_during_hold_stays_safe_until_withdrawn(held) -> None:
+    """(After the stall above the finger is already held safe; the freeze trips the
+    watchdog again, and the device stays safe through it and to the end.)"""
     rows, t0 = held.rows, held.times["freeze_1300ms"]
     t, beta, wd = rows.floats("t_s"), rows.floats("beta_deg"), rows.flags("watchdog")
     after = _window(rows, t0, t[-1])
@@ -237,17 +258,17 @@ def test_a_1300_ms_freeze_during_hold_stays_safe_until_withdrawn(held) -> None:
     k_back = next(i for i in after if i > k_wd and not wd[i])  # the link came back ...
     # ... and the finger, still pressing, stays safe (motor off) to the end: never
     # re-engaged, the drum never brought back into a press in progress
-    assert all(rows.cols["mode"][i] == "safe" for i in after if i >= k_wd)
+    assert all(rows.cols["mode"][i] == "safe" for i in after)
     assert all(rows.cols["motor_on"][i] == "0" for i in range(k_back, len(t)))
     err = held.haptic_err
-    assert err.count("withdraw it to re-arm") == 1 and "link recovered" in err
-    assert held.stats["link"]["silences"] == 1
+    assert err.count("withdraw it to re-arm") == 1 and err.count("link recovered") == 2
+    assert held.stats["link"]["silences"] == 2  # the stall's and the freeze's
     _no_drum_past_its_range(held)
     stale = held.stats["link"]["stale_replies"]
     print(
         f"1.3 s freeze, held: watchdog after {t[k_wd] - t0:.3f} s, link back after "
         f"{t[k_back] - t0:.3f} s, finger at {beta[-1]:.2f} deg ({beta[-1] - SURFACE_DEG:.2f} "
-        f"in), {stale} stale replies, max drum {max(rows.floats('drum_deg')):.2f} deg"
+        f"in), {stale} stale replies in the run, max drum {max(rows.floats('drum_deg')):.2f} deg"
     )
 
 
@@ -279,19 +300,3 @@ def test_freezes_while_tapping_the_first_press_after_stops_at_the_wall(tapped) -
     _no_drum_past_its_range(tapped)
     print(f"freezes, tapped: presses after 80 ms {max(_presses(beta, short)):.2f} deg, "
           f"after 1.3 s first {presses[0]:.2f} deg, then {presses[1:4]}")  # fmt: skip
-
-
-def test_haptic_pcs_own_stall_mid_press_never_lets_the_drum_coast_past_its_range(
-    tmp_path,
-) -> None:
-    """haptic-pc SIGSTOPped 0.5 s in a held press: on waking its watchdog trips and vr-pc's
-    bytes are back within ~30 ms; the retract it began runs to its end (the motor was cut
-    mid-swing and the drum coasted to 187.8 deg, issue 26)."""
-    run = _system(tmp_path / "run", ["--operator", "hold"], 2.5, _stall_script)
-    rows = run.rows
-    wd = rows.flags("watchdog")
-    stalled = _window(rows, run.times["stall"], rows.floats("t_s")[-1])
-    k = next(i for i in stalled if wd[i])  # the stall tripped the watchdog
-    assert any(not wd[i] for i in stalled if i > k)  # and the link came back
-    _no_drum_past_its_range(run)
-    print(f"haptic-pc stall: max drum {max(rows.floats('drum_deg')[k:]):.2f} deg after it")
