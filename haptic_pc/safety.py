@@ -12,11 +12,18 @@ once per cycle and in this order of precedence:
    the drum is retracted to ``beta + alpha_max`` under position control
    (moving away from the finger, it cannot push it) for ``retract_s``, then
    the motor is switched off. A message says so; recovery is automatic when
-   valid bytes return (through the safe start below).
+   valid bytes return (through the safe start below). A retract begun is
+   finished (the motor stays on, driving the drum to its retract target, for
+   the rest of ``retract_s``) even when the link returns sooner.
 4. **Safe start** (at start-up and after any of the above): nothing but the
    retracted, motor-off state until a valid command has arrived and it says
    the finger is outside every surface; then the force duty ramps from 0 to
-   its full value over ``ramp_s``.
+   its full value over ``ramp_s``. A finger held inside a surface when the
+   link comes back stays safe (it never re-engages a press in progress: the
+   drum is retracted away from it and cannot be brought back into contact
+   without pushing it); one message tells the operator to withdraw it, and
+   vr_pc's HUD says the same while it shows haptic_pc's mode as safe with the
+   finger inside (docs/faults.md).
 5. **Force clamp**: the duty never exceeds ``max_duty``; NaN becomes 0.
 
 Whatever passes is turned into an :class:`~shared.device.ActuatorCommand`
@@ -96,6 +103,9 @@ class SafetyMonitor:
         self.watchdog_tripped = False
         self._armed_at_s = 0.0
         self._safe_since_s: float | None = None
+        self._told_to_withdraw = False
+        #: the link came back after a watchdog trip and the safe start has not re-armed
+        self._after_gap = False
         #: Messages for the operator since the last :meth:`take_events`.
         self.events: list[str] = []
 
@@ -187,21 +197,42 @@ class SafetyMonitor:
             )
         if self.watchdog_tripped and not silent:
             self.watchdog_tripped = False
+            self._after_gap = True
             self.events.append("link recovered: valid bytes again; re-arming (safe start)")
 
         if not self.armed:
             if link_seen and outside_surfaces:
                 self.armed = True
                 self._armed_at_s = t_s
+                self._safe_since_s = None
+                self._told_to_withdraw = self._after_gap = False
                 self.events.append("armed: finger outside every surface; force ramping up")
             else:
+                if self._after_gap and not self._told_to_withdraw:
+                    # a held press after a link gap: it stays safe (motor off) until the
+                    # finger is out; say so once, the operator cannot guess it
+                    self._told_to_withdraw = True
+                    self.events.append(
+                        "the finger is inside a surface: withdraw it to re-arm (motor off, "
+                        "drum retracted until the display reports it outside)"
+                    )
                 why = (
                     "waiting for the first command"
                     if not link_seen
                     else ("waiting for the finger to leave the surface")
                 )
+                # a retract the watchdog began finishes even when the link is back before
+                # it did: cutting the motor mid-swing let the drum coast past 180 deg
+                since = self._safe_since_s
+                retracting = since is not None and t_s - since < c.retract_s
                 return SafetyDecision(
-                    ControlOutput(ControlMode.SAFE, retract), False, False, 0.0, False, False, why
+                    ControlOutput(ControlMode.SAFE, retract),
+                    retracting,
+                    False,
+                    0.0,
+                    False,
+                    False,
+                    why,
                 )
 
         ramp = 1.0 if c.ramp_s <= 0 else min(1.0, max(0.0, (t_s - self._armed_at_s) / c.ramp_s))

@@ -237,6 +237,8 @@ def run_mechanism(
             config.name,
             args.port,
         )
+        # (a mechanism display serves one haptic_pc session after another, each coding
+        # in turn: a STOP ends the session, not the display)
         run = app.DisplayRun(
             stop, mlink.finished, endpoint, app.run_seconds(args), args.handshake_timeout
         )
