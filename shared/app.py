@@ -399,7 +399,7 @@ def loopback_port_refusal(port: str, side: str) -> str:
     if port.strip().lower().startswith("loop://"):
         return (
             f"--port {port}: a loopback returns what {side} sends, no peer can be on it "
-            "(connect the two programs with tools/socat_pair.sh A B, or a null-modem cable)"
+            "(connect the two programs with decaff-cable A B, or a null-modem cable)"
         )
     return ""
 
