@@ -78,6 +78,12 @@ MAX_ZERO_LENGTH_SWITCHES = 4
 TIME_EPS_S = 1e-12
 
 
+def _require_finite(what: str, values: Sequence[float]) -> None:
+    for v in values:
+        if not math.isfinite(v):
+            raise ValueError(f"{what}: every entry must be finite, got {tuple(values)!r}")
+
+
 class World:
     """Finger + drum (+ sampled wall), advanced exactly to any time.
 
@@ -216,6 +222,7 @@ class World:
         The observer is left alone."""
         if len(state.s) != 6:
             raise ValueError("state.s has six entries (x_b, v_b, x_t, v_t, x_d, v_d)")
+        _require_finite("set_state", (state.t_s, *state.s))
         if (state.wall is None) != (self.wall is None):
             raise ValueError("state.wall must be given exactly when the world has a wall")
         self.t_s = float(state.t_s)
@@ -248,6 +255,7 @@ class World:
         saturation follow from them (the rest of the state is kept)."""
         if len(s) != 6:
             raise ValueError("state has six entries (x_b, v_b, x_t, v_t, x_d, v_d)")
+        _require_finite("set_motion", s)
         self.s = tuple(float(v) for v in s)
         if self.params.drum is DrumBody.FIXED:
             self.s = self.s[:4] + (self.s[XD], 0.0)
@@ -368,6 +376,8 @@ class World:
             mode = DrumMode(mode)
         except ValueError:
             raise ValueError(f"drum mode must be off/position/force, got {mode!r}") from None
+        if not math.isfinite(target_m):
+            raise ValueError(f"drum target must be finite, got {target_m!r} m")
         level = 1.0 if (mode is DrumMode.FORCE and motor_on) else 0.0
         delay = self.model.command_delay_s
         if delay > 0.0:
@@ -408,11 +418,19 @@ class World:
                 x_i, v_i = self._intent(t)
                 for hook in self._intent_hooks:
                     x_i, v_i = hook(t, x_i, v_i, self)
+                if not (math.isfinite(x_i) and math.isfinite(v_i)):
+                    raise ValueError(
+                        f"operator intent at t = {t:.6g} s is not finite: "
+                        f"x = {x_i!r} m, v = {v_i!r} m/s"
+                    )
                 self._x_intent_m = x_i
                 self._f_bone = self._k_h * x_i + self._b_h * v_i
                 changed = True
             if self._drum_force_hooks:
-                self._f_drum_extra = sum(hook(self) for hook in self._drum_force_hooks)
+                f_extra = sum(hook(self) for hook in self._drum_force_hooks)
+                if not math.isfinite(f_extra):
+                    raise ValueError(f"drum force at t = {t:.6g} s is not finite: {f_extra!r} N")
+                self._f_drum_extra = f_extra
                 changed = True
             self._k_op += 1
             self._next_op_s = self._k_op / self.params.operator_rate_hz
@@ -438,7 +456,9 @@ class World:
 
     # --------------------------------------------------------------- stepping
     def advance_to(self, t_end_s: float) -> None:
-        """Advance the world exactly to ``t_end_s`` (s)."""
+        """Advance the world exactly to ``t_end_s`` (s; finite)."""
+        if not math.isfinite(t_end_s):
+            raise ValueError(f"advance_to needs a finite time, got {t_end_s!r} s")
         max_step = self.params.max_step_s
         slack = 1e-6 * max_step
         eps = TIME_EPS_S
