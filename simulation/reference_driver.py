@@ -56,6 +56,7 @@ class ReferenceWorld:
         atol: float = 1e-16,
         solver_max_step_s: float = 2e-5,
         track_peak: bool = True,
+        method: str = "DOP853",
     ) -> None:
         if params.drum is DrumBody.SERVO:
             raise ValueError("the reference driver models a fixed drum or none, not a servo drum")
@@ -63,6 +64,9 @@ class ReferenceWorld:
         r = fp.radius_m
         self.params = params
         self.intent = intent
+        if method not in ("DOP853", "Radau"):
+            raise ValueError(f"method must be 'DOP853' or 'Radau' (stiff modes), got {method!r}")
+        self.solver_cls = getattr(scipy.integrate, method)
         self.rtol, self.atol, self.max_step = rtol, atol, solver_max_step_s
         self.track_peak = track_peak
         self.m_b = fp.bone_mass_kg
@@ -149,7 +153,7 @@ class ReferenceWorld:
             rhs = self._rhs(s0, self.contact)
             sign = 1.0 if not self.contact else -1.0  # g = sign * (x_t - x_d) rises to 0
             g0 = None if self.x_drum is None or held else sign * (s0[2] - self.x_drum)
-            solver = scipy.integrate.DOP853(
+            solver = self.solver_cls(
                 rhs, t, np.zeros(4), t_end, rtol=self.rtol, atol=self.atol, max_step=self.max_step
             )
             hit = self._drive(solver, rhs, s0, g0, sign)
