@@ -27,8 +27,10 @@ import scipy.linalg
 __all__ = [
     "LinearMode",
     "compile_affine",
+    "compile_displacement",
     "compile_quadratic",
     "discretise",
+    "rate_integral",
     "mass_spring_damper",
 ]
 
@@ -81,6 +83,51 @@ def discretise(a: np.ndarray, b: np.ndarray, h_s: float) -> tuple[np.ndarray, np
             e[i, :] = 0.0
             e[i, i] = 1.0
     return e[:n, :n].copy(), e[:n, n:].copy()
+
+
+def rate_integral(a: np.ndarray, h_s: float) -> np.ndarray:
+    """``Psi(h) = integral_0^h exp(A t) dt``: the step ``s1 = s0 + Psi(h) (A s0 + B u)``.
+
+    The displacement form of the zero-order-hold step: a state at rest
+    (``A s0 + B u = 0``) stays exactly where it is, and rounding scales with
+    the motion, not with the state's size. For a stiff mode (eigenvalue
+    -2e7 1/s) the affine map's fixed entries carry ``2^k eps`` from the
+    exponential's squarings, which a quasi-static state accumulates every
+    step (a linear drift, 5e-9 deg in 0.3 s).
+    """
+    n = a.shape[0]
+    aug = np.zeros((2 * n, 2 * n))
+    aug[:n, :n] = a
+    aug[:n, n:] = np.eye(n)
+    e = scipy.linalg.expm(aug * h_s)
+    psi = e[:n, n:].copy()
+    for i in range(n):
+        if not a[i].any():
+            psi[i, :] = 0.0
+            psi[i, i] = h_s
+    return psi
+
+
+def compile_displacement(psi: np.ndarray, a: np.ndarray, b: np.ndarray) -> StepFn:
+    """A function ``(s, u) -> tuple`` computing ``s + psi @ (a @ s + b @ u)`` in floats."""
+    n, m = b.shape
+    xs = [f"x{j}" for j in range(n)]
+    us = [f"u{j}" for j in range(m)]
+    lines = [f"    {', '.join(xs)}, = s", f"    {', '.join(us)}, = u"]
+    for i in range(n):
+        terms = [_term(float(a[i, j]), xs[j]) for j in range(n)]
+        terms += [_term(float(b[i, j]), us[j]) for j in range(m)]
+        kept = [t for t in terms if t is not None]
+        lines.append(f"    f{i} = {' + '.join(kept) if kept else '0.0'}")
+    rows = []
+    for i in range(n):
+        terms = [_term(float(psi[i, j]), f"f{j}") for j in range(n)]
+        kept = [t for t in terms if t is not None]
+        rows.append(f"x{i} + ({' + '.join(kept)})" if kept else f"x{i}")
+    src = "def step(s, u):\n" + "\n".join(lines) + f"\n    return ({', '.join(rows)},)\n"
+    namespace: dict = {}
+    exec(compile(src, "<exact-step-displacement>", "exec"), namespace)  # noqa: S102
+    return namespace["step"]
 
 
 def dissipation_gramian(a: np.ndarray, b: np.ndarray, q: np.ndarray, h_s: float) -> np.ndarray:
@@ -211,6 +258,9 @@ class LinearMode:
         self._diss: dict[float, Callable] = {}
         self._diss_mats: dict[float, np.ndarray] = {}
         self._seen: dict[float, int] = {}
+        self._disp_steps: dict[float, StepFn] = {}
+        self._disp_seen: dict[float, int] = {}
+        self._psi: dict[float, np.ndarray] = {}
         self._balance: dict[float, Callable] = {}
         self._raw_seen: dict[float, int] = {}
         self._at_key: tuple | None = None
@@ -259,6 +309,8 @@ class LinearMode:
         use a fresh exponential; repeated ones a cached matrix, then compiled
         float code.
         """
+        if self.spectral_radius_per_s * h_s > self.STIFF_RHO_H:
+            return self._step_stiff(s, u, h_s)
         hit = self._raw_steps.get(h_s)
         if hit is not None:
             fn, delta = hit
@@ -295,6 +347,35 @@ class LinearMode:
         elif len(self._raw_steps) < 4 * self.MAX_CACHED:
             self._raw_steps[h_raw] = (fn, delta)
         return self._settle(fn(s, u), u, delta)
+
+    #: ``spectral radius x step`` above which a step uses the displacement
+    #: form (:func:`rate_integral`); the default contact mode (4.4e3 1/s) at
+    #: 1 ms is 4.4 and keeps the affine map.
+    STIFF_RHO_H = 100.0
+
+    def _step_stiff(self, s: Sequence[float], u: Sequence[float], h_s: float) -> tuple:
+        """:meth:`step` in the displacement form (cached per quantised length, then compiled)."""
+        h_raw = h_s
+        if h_s > 1e-9:
+            h_s = round(h_s, self.QUANTUM_DIGITS)
+        fn = self._disp_steps.get(h_s)
+        if fn is None:
+            seen = self._disp_seen.get(h_s, 0) + 1
+            if len(self._disp_seen) < self.MAX_CACHED or h_s in self._disp_seen:
+                self._disp_seen[h_s] = seen
+            psi = self._psi.get(h_s)
+            if psi is None:
+                psi = rate_integral(self.a, h_s)
+                if seen >= 2 and len(self._psi) < self.MAX_CACHED:
+                    self._psi[h_s] = psi
+            if seen >= self.COMPILE_AFTER and h_s in self._psi:
+                fn = compile_displacement(psi, self.a, self.b)
+                self._disp_steps[h_s] = fn
+            else:
+                sv = np.asarray(s, float)
+                f = self.a @ sv + self.b @ np.asarray(u, float)
+                return self._settle(tuple((sv + psi @ f).tolist()), u, h_raw - h_s)
+        return self._settle(fn(s, u), u, h_raw - h_s)
 
     @property
     def clock_debt_s(self) -> float:
@@ -368,8 +449,12 @@ class LinearMode:
             got = self._series(near[1], key[1], tau_s - near[0])
             if got is not None:
                 return got
-        phi, gamma = discretise(self.a, self.b, tau_s)
-        out = phi @ np.asarray(s, float) + gamma @ np.asarray(u, float)
+        sv = np.asarray(s, float)
+        if self.spectral_radius_per_s * tau_s > self.STIFF_RHO_H:
+            out = sv + rate_integral(self.a, tau_s) @ (self.a @ sv + self.b @ np.asarray(u, float))
+        else:
+            phi, gamma = discretise(self.a, self.b, tau_s)
+            out = phi @ sv + gamma @ np.asarray(u, float)
         if len(self._at_points) < 16:
             self._at_points.append((tau_s, out))
         return tuple(out.tolist())

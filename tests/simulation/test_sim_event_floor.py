@@ -129,3 +129,23 @@ def test_leaving_the_surface_from_rest_does_not_depend_on_the_step() -> None:
     )
     xr = run(ref, 0.05)
     assert float(np.max(np.abs(runs[0][0] - xr))) * TO_DEG <= 1e-9
+
+
+def test_stiff_damping_does_not_drift_against_radau() -> None:
+    # contact B = 1e5 N s/m (eigenvalue -2e7 1/s), held in sustained contact:
+    # the affine step's fixed entries drifted the quasi-static state (2.4e-9
+    # deg in 0.1 s); the displacement form keeps it
+    drum = DrumParams(contact_damping_n_s_per_m=1e5)
+    params = WorldParams(drum="fixed", fixed_drum_deg=45.0, initial_deg=45.0, drum_params=drum)
+
+    def hold(t: float) -> tuple[float, float]:
+        return deg_to_m(50.0, R), 0.0
+
+    exact = World(params, hold)
+    ref = ReferenceWorld(
+        params, hold, method="Radau", rtol=1e-10, atol=1e-16, solver_max_step_s=1e-3
+    )
+    xe, xr = run(exact, 0.1), run(ref, 0.1)
+    assert exact.contact and exact.observer.n_events == 0
+    err = float(np.max(np.abs(xe - xr))) * TO_DEG
+    assert err <= 1e-11 + rounding_floor_deg(exact.observer.n_segments)
