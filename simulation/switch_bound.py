@@ -91,6 +91,7 @@ class ModalForm:
         n = a.shape[0]
         self.a, self.b, self.c = a, b, cv
         self._cache: dict[float, tuple] = {}
+        self._weights: dict[float, tuple] = {}
         lam, vec = np.linalg.eig(a)
         cond = float(np.linalg.cond(vec))
         self.defective = not math.isfinite(cond) or cond > DEFECTIVE_COND
@@ -126,6 +127,25 @@ class ModalForm:
             if len(self._cache) < MAX_CACHED_LENGTHS:
                 self._cache[length_s] = got
         return got
+
+    def crude(self, betas: Sequence[complex], length_s: float, g_a: float) -> float:
+        """A cheap, looser upper bound: ``|expm1(lambda t) / lambda| <= min(t, 2 / |lambda|)``
+        for a stable eigenvalue, so ``g <= g(a) + sum m |beta| min(L, 2 / |lambda|)``
+        (with the rounding margin); inf when an eigenvalue is unstable."""
+        w = self._weights.get(length_s)
+        if w is None:
+            w = tuple(
+                math.inf
+                if lm.real > 0.0
+                else m * (length_s if lm == 0j else min(length_s, 2.0 / alm)) * (1.0 + MARGIN_REL)
+                for lm, alm, m in zip(self.lambdas, self.abs_lambdas, self.mults, strict=True)
+            )
+            if len(self._weights) < MAX_CACHED_LENGTHS:
+                self._weights[length_s] = w
+        total = g_a
+        for beta, wi in zip(betas, w, strict=True):
+            total += abs(beta) * wi
+        return total
 
     def rise(self, betas: Sequence[complex], length_s: float) -> float:
         """``g(a + L) - g(a)`` for the modal coefficients ``betas`` at ``a``."""
@@ -224,6 +244,8 @@ class ModalPath:
 
     def upper(self, a: float, b: float, g_a: float) -> float:
         betas = self.b0 if a == 0.0 else self.form.shifted(self.b0, a)
+        if self.form.crude(betas, b - a, g_a) < 0.0:
+            return -math.inf  # ruled out by the cheap bound already
         return self.form.upper(betas, b - a, g_a)
 
     def rate_lower(self, a: float, b: float) -> float:

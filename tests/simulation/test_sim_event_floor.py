@@ -13,9 +13,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
+from simulation import switch_bound
 from simulation.events import PENETRATION_FLOOR_M
 from simulation.params import DrumParams, WorldParams, deg_to_m
 from simulation.reference_driver import ReferenceWorld
@@ -149,3 +151,27 @@ def test_stiff_damping_does_not_drift_against_radau() -> None:
     assert exact.contact and exact.observer.n_events == 0
     err = float(np.max(np.abs(xe - xr))) * TO_DEG
     assert err <= 1e-11 + rounding_floor_deg(exact.observer.n_segments)
+
+
+@pytest.mark.parametrize("k", [1e3, 1e8])
+def test_sustained_contact_costs_one_bound_per_step_whatever_the_stiffness(k, monkeypatch) -> None:
+    # the old search cut a piece per radian of the contact oscillation
+    # (141 per 1 ms step at K = 1e8: 818 ms for 1 s where K = 1e3 took 28 ms)
+    calls = []
+    upper = switch_bound.ModalPath.upper
+
+    def counted(self, a, b, g_a):
+        calls.append(b - a)
+        return upper(self, a, b, g_a)
+
+    monkeypatch.setattr(switch_bound.ModalPath, "upper", counted)
+    drum = DrumParams(contact_stiffness_n_per_m=k)
+    params = WorldParams(drum="fixed", fixed_drum_deg=45.0, initial_deg=45.0, drum_params=drum)
+    world = World(params, lambda t: (deg_to_m(50.0, R), 0.0))
+    world.advance_to(0.01)  # the start on the surface at rest is searched from offsets
+    calls.clear()
+    segments = world.observer.n_segments
+    for i in range(11, 101):
+        world.advance_to(i * 1e-3)
+    assert world.contact and world.observer.n_events == 0
+    assert len(calls) <= 1.05 * (world.observer.n_segments - segments)
