@@ -27,6 +27,7 @@ import math
 import statistics
 import time
 from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -35,7 +36,21 @@ from shared.spec import DEVICE
 from simulation.integrators import ComparisonWorld
 from simulation.linear import LinearMode
 from simulation.params import DrumParams, WallParams, WorldParams, deg_to_m
+from simulation.reference_driver import ReferenceWorld
+from simulation.scene import load_scene
 from simulation.world import World
+
+SCENES_DIR = Path(__file__).resolve().parent.parent / "scenes"
+#: the hard scenes from ``scenes/`` in the benchmark, with its (shorter) durations (s).
+HARD_SCENES = {
+    "hard_wall_11hz_fractional_delay": 0.4,
+    "hard_stiff_damping_1e5": 0.4,
+    "hard_toggled_graze": 0.1,
+    "hard_toggling_1ms": 0.25,
+    "hard_wall_1khz_delay_1ms": 0.25,
+}
+#: contact damping (N s/m) from which the reference is Radau (DOP853 would need 1e-7 s steps).
+STIFF_DAMPING = 1e4
 
 R = DEVICE.fingertip_radius_m
 SAMPLE_S = 1e-3
@@ -140,14 +155,18 @@ def benchmark_scenes(quick: bool = False) -> list[Scene]:
             "sampled wall K = 7142, B = 650, 1 kHz: active (grows per sample until F_max)",
         ),
     ]
-    out.append(
+    for name, duration_s in HARD_SCENES.items():
+        sc = load_scene(SCENES_DIR / f"{name}.toml")
+        out.append(Scene(name, sc.world_params, sc.script.intent_m(R), duration_s, sc.description))
+    out.insert(
+        len(out) - len(HARD_SCENES),
         Scene(
             "grazing_1um_drum",
             WorldParams(drum="fixed", fixed_drum_deg=graze),
             tapping(20, 60, 2),
             0.4,
             "fixed drum 1 µm below the free peak: a graze",
-        )
+        ),
     )
     return out
 
@@ -173,6 +192,18 @@ def maker(scene: Scene, method: str, setting: float | None) -> Callable[[], Worl
     if method in ("exact", "exact_no_residual"):
         params = p if setting is None else with_params(p, max_step_s=setting)
         return lambda: World(params, intent, track_peak=True)
+    if method in ("independent", "independent_small_steps"):
+        stiff = p.drum_params.contact_damping_n_s_per_m >= STIFF_DAMPING and p.drum != "none"
+        small = method == "independent_small_steps"
+        if stiff:
+            step = 1e-4 if small else 1e-3
+            return lambda: ReferenceWorld(
+                p, intent, rtol=setting, atol=1e-16, method="Radau", solver_max_step_s=step
+            )
+        step = 1e-5 if small else 2e-5
+        return lambda: ReferenceWorld(
+            p, intent, rtol=setting, atol=REF_ATOL, solver_max_step_s=step
+        )
     if method in ("reference", "reference_small_steps"):
         max_step = 1e-4 if method == "reference_small_steps" else math.inf
         return lambda: ComparisonWorld(
@@ -258,25 +289,35 @@ def errors(res: dict, ref: dict) -> dict:
 
 
 def reference(scene: Scene) -> tuple[dict, dict]:
-    """The reference run and its self-convergence: the same solver at rtol
-    1e-11 and 1e-12, and at 1e-13 with steps of at most 0.1 ms (a different
-    step sequence: on smooth segments DOP853 takes one step per segment at
-    any tight tolerance, so the tolerance alone would show no change). The
-    floor is the largest of the 1e-12 and small-step differences."""
-    ref = run_once(maker(scene, "reference", REF_RTOL), scene.duration_s, cap_s=math.inf)
+    """The reference run and its self-convergence.
+
+    The reference is :class:`simulation.reference_driver.ReferenceWorld`:
+    independent of the stepper's loop and matrices (its own breakpoints,
+    forces written out, contacts located on DOP853's dense output), at rtol
+    1e-13 with steps of at most 2e-5 s; on a stiff contact (damping >= 1e4
+    N s/m: an eigenvalue near -2e7 1/s) Radau at rtol 1e-11. Its floor is the
+    larger difference to the same driver at a 10x looser rtol and at half
+    the largest step (a different step sequence)."""
+    stiff = (
+        scene.params.drum_params.contact_damping_n_s_per_m >= STIFF_DAMPING
+        and scene.params.drum != "none"
+    )
+    rtol = 1e-11 if stiff else REF_RTOL
+    ref = run_once(maker(scene, "independent", rtol), scene.duration_s, cap_s=math.inf)
     conv = {}
-    for key, method, rtol in (
-        ("1e-11", "reference", 1e-11),
-        ("1e-12", "reference", 1e-12),
-        ("1e-13 small steps", "reference_small_steps", REF_RTOL),
+    for key, method, r in (
+        ("10x rtol", "independent", rtol * 10),
+        ("small steps", "independent_small_steps", rtol),
     ):
-        other = run_once(maker(scene, method, rtol), scene.duration_s, cap_s=math.inf)
+        other = run_once(maker(scene, method, r), scene.duration_s, cap_s=math.inf)
         conv[key] = errors(other, ref)
-    floor = max(conv["1e-12"]["err_deg"], conv["1e-13 small steps"]["err_deg"])
+    floor = max(conv["10x rtol"]["err_deg"], conv["small steps"]["err_deg"])
     return ref, {
-        "rtol": REF_RTOL,
-        "atol": REF_ATOL,
+        "driver": "Radau" if stiff else "DOP853",
+        "rtol": rtol,
+        "atol": 1e-16 if stiff else REF_ATOL,
         "seconds": ref["seconds"],
+        "events": ref["events"],
         "vs_rtol": conv,
         "floor_deg": floor,
     }

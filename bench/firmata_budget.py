@@ -77,8 +77,20 @@ def one_run(baud: int, fingers: int, seconds: float, interval_ms: int, host_hz: 
     emu = None
     try:
         emu, _ = _start(
-            [sys.executable, "-m", "firmata_emulator", "--port", a, "--baud", str(baud),
-             "--operator", "tap", "--timing-log", str(timing), "--realtime"],
+            [
+                sys.executable,
+                "-m",
+                "firmata_emulator",
+                "--port",
+                a,
+                "--baud",
+                str(baud),
+                "--operator",
+                "tap",
+                "--timing-log",
+                str(timing),
+                "--realtime",
+            ],
             "READY",
         )
         dev = open_firmata(b, reset_wait_s=0, sampling_interval_ms=interval_ms)

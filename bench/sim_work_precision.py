@@ -40,6 +40,7 @@ import dataclasses  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
 import os  # noqa: E402
+import platform  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -91,6 +92,24 @@ ADAPTIVE = {
 QUICK_FIXED = {"euler": (1e-4,), "rk4": (1e-4, 1e-5)}
 QUICK_ADAPTIVE = {"dop853": (1e-6, 1e-10), "radau": (1e-6,), "lsoda": (1e-6,)}
 BASELINES = tuple(FIXED) + tuple(ADAPTIVE)
+#: how each method is named in work_precision.json, the tables and the diagrams.
+#: "rk4" is a fixed-step RK4 on a linear mode with a held input: that is the
+#: 4th-order Taylor polynomial of the same matrix exponential the exact
+#: stepper uses, so it exploits the linearity too (no general-purpose solver).
+DISPLAY = {
+    "exact": "exact",
+    "exact_no_residual": "exact_no_residual",
+    "euler": "euler",
+    "semi_implicit": "semi_implicit",
+    "implicit": "implicit",
+    "rk4": "taylor_rk4",
+    "dop853": "DOP853",
+    "rk45": "RK45",
+    "radau": "Radau",
+    "bdf": "BDF",
+    "lsoda": "LSODA",
+}
+GOAL_TAYLOR_RATIO = 0.5
 
 
 def _label(method: str, setting: float | None) -> str:
@@ -189,8 +208,13 @@ def goals(tta: dict, refs: dict) -> dict:
         ratio_scipy = (
             None if exact is None or fastest_scipy is None else exact["time_s"] / fastest_scipy[0]
         )
+        rk4 = per.get("rk4", {}).get(f"{GOAL_EXACT_DEG:g}")
+        ratio_rk4 = None if exact is None or rk4 is None else exact["time_s"] / rk4["time_s"]
         out[scene] = {
             "exact_time_for_1e-9_s": None if exact is None else exact["time_s"],
+            "taylor_rk4_time_for_1e-9_s": None if rk4 is None else rk4["time_s"],
+            "taylor_rk4_label": None if rk4 is None else rk4["label"],
+            "ratio_taylor_rk4": ratio_rk4,
             "exact_label": None if exact is None else exact["label"],
             "fastest_baseline": None if fastest is None else f"{fastest[1]} {fastest[2]}",
             "baseline_time_for_1e-6_s": None if fastest is None else fastest[0],
@@ -201,7 +225,11 @@ def goals(tta: dict, refs: dict) -> dict:
             "scipy_time_for_1e-6_s": None if fastest_scipy is None else fastest_scipy[0],
             "ratio_scipy": ratio_scipy,
             "reference_floor_deg": refs[scene]["floor_deg"],
-            "met": exact is not None and (fastest is None or ratio <= GOAL_RATIO),
+            # the goal: exact reaches 1e-9 deg, in <= 1/10 of the fastest scipy
+            # solver's time for 1e-6 and <= 1/2 of the Taylor-RK4's for 1e-9
+            "met": exact is not None
+            and (ratio_scipy is None or ratio_scipy <= GOAL_RATIO)
+            and (ratio_rk4 is None or ratio_rk4 <= GOAL_TAYLOR_RATIO),
         }
     return out
 
@@ -367,18 +395,20 @@ def markdown(data: dict) -> str:
     rows, tta, gl, refs = data["rows"], data["time_to_accuracy"], data["goals"], data["references"]
     lines = ["# Simulator work-precision benchmark", ""]
     lines += [
-        f"Machine load at start: {data['load_average']}; total {data['total_seconds']:.0f} s.",
+        f"Measured {data.get('measured', '?')} on {data.get('machine', '?')}; machine load at "
+        f"start: {data['load_average']}; total {data['total_seconds']:.0f} s.",
         "",
     ]
     lines += [
-        "## The goal: exact at 1e-9 deg in <= 1/10 of the fastest baseline's time for 1e-6",
+        "## The goal: exact at 1e-9 deg in <= 1/10 of the fastest scipy solver's time for "
+        "1e-6 and <= 1/2 of the Taylor-RK4's (it exploits linearity) for 1e-9",
         "",
     ]
     lines += [
         "| scene | exact for 1e-9 deg (ms) | fastest baseline for 1e-6 deg | its time (ms) "
         "| ratio | fastest scipy solver for 1e-6 deg | its time (ms) | ratio "
-        "| reference floor (deg) | met |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| Taylor-RK4 for 1e-9 deg (ms) | ratio | reference floor (deg) | met |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, g in gl.items():
         lines.append(
@@ -387,19 +417,26 @@ def markdown(data: dict) -> str:
             f"| {_ms(g['baseline_time_for_1e-6_s'])} "
             f"| {_g(g['ratio'])} | {g['fastest_scipy'] or 'none reached it'} "
             f"| {_ms(g['scipy_time_for_1e-6_s'])} | {_g(g['ratio_scipy'])} "
+            f"| {_ms(g.get('taylor_rk4_time_for_1e-9_s'))} ({g.get('taylor_rk4_label') or '–'}) "
+            f"| {_g(g.get('ratio_taylor_rk4'))} "
             f"| {_g(g['reference_floor_deg'])} | {'yes' if g['met'] else 'NO'} |"
         )
-    lines += ["", "## The reference (DOP853, rtol 1e-13, atol 1e-16) and its self-convergence", ""]
     lines += [
-        "| scene | reference time (s) | vs rtol 1e-11 (deg) | vs rtol 1e-12 (deg) "
-        "| vs steps <= 0.1 ms (deg) | floor (deg) |",
-        "|---|---|---|---|---|---|",
+        "",
+        "## The independent reference (simulation/reference_driver.py) and its self-convergence",
+        "",
+    ]
+    lines += [
+        "| scene | driver | rtol | reference time (s) | contact events | vs 10x rtol (deg) "
+        "| vs half the step (deg) | floor (deg) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for name, r in refs.items():
+        conv = r["vs_rtol"]
         lines.append(
-            f"| {name} | {r['seconds']:.2f} | {_g(r['vs_rtol']['1e-11']['err_deg'])} "
-            f"| {_g(r['vs_rtol']['1e-12']['err_deg'])} "
-            f"| {_g(r['vs_rtol']['1e-13 small steps']['err_deg'])} | {_g(r['floor_deg'])} |"
+            f"| {name} | {r.get('driver', 'DOP853')} | {r['rtol']:g} | {r['seconds']:.2f} "
+            f"| {r.get('events', '–')} | {_g(conv.get('10x rtol', {}).get('err_deg'))} "
+            f"| {_g(conv.get('small steps', {}).get('err_deg'))} | {_g(r['floor_deg'])} |"
         )
     lines += [
         "",
@@ -421,7 +458,7 @@ def markdown(data: dict) -> str:
                 cells.append(
                     "not reached" if hit is None else f"{_ms(hit['time_s'])} ({hit['label']})"
                 )
-            lines.append(f"| {m} | " + " | ".join(cells) + " |")
+            lines.append(f"| {DISPLAY.get(m, m)} | " + " | ".join(cells) + " |")
         lines.append("")
     lines += ["## Every run", ""]
     lines += [
@@ -536,7 +573,7 @@ def plot_work_precision(data: dict, path: Path) -> None:
                 xerr=[lo, hi],
                 marker=marker,
                 color=color,
-                label=method,
+                label="taylor_rk4 (exploits linearity)" if method == "rk4" else DISPLAY[method],
                 ms=11 if method == "exact" else 5,
                 lw=1,
                 capsize=2,
@@ -558,7 +595,10 @@ def plot_work_precision(data: dict, path: Path) -> None:
             ax.axhline(target, color="0.85", lw=0.8)
         ax.set_title(name, fontsize=9)
         ax.set_xlabel("seconds (median of repeats; bars: min-max)")
-        ax.set_ylabel("error (deg) vs DOP853 rtol 1e-13")
+        ref = data["references"][name]
+        ax.set_ylabel(
+            f"error (deg) vs independent {ref.get('driver', 'DOP853')} rtol {ref['rtol']:g}"
+        )
         ax.grid(True, which="major", alpha=0.3)
     for ax in list(axes.flat)[len(names) :]:
         ax.axis("off")
@@ -616,6 +656,8 @@ def run(quick: bool = False, out: Path = OUT) -> dict:
     tta = time_to_accuracy(rows)
     data = {
         "quick": quick,
+        "measured": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.processor() or '?'}",
         "load_average": [round(v, 2) for v in load],
         "rows": rows,
         "references": refs,
@@ -631,8 +673,52 @@ def run(quick: bool = False, out: Path = OUT) -> dict:
     return data
 
 
+def _at(x: float) -> str:
+    """A setting as written after ``@``: 1e-3, 2.5e-4, 1e-12."""
+    mant, exp = f"{x:.6e}".split("e")
+    mant = mant.rstrip("0").rstrip(".")
+    return f"{mant}e{int(exp)}"
+
+
+def work_precision_table(data: dict) -> dict:
+    """``{"scenes": {SCENE: [{"method": "exact@1e-4", "error_deg", "seconds", "events"}]}}``:
+    method name, ``@``, its segment, step or tolerance; seconds the minimum over repeats;
+    the reference's own row (``reference@RTOL``) last."""
+    scenes: dict = {}
+    for r in data["rows"]:
+        setting = r["setting"]
+        scenes.setdefault(r["scene"], []).append(
+            {
+                "method": f"{DISPLAY[r['method']]}@{_at(setting)}",
+                "error_deg": r["err_deg"],
+                "seconds": r["time_min_s"],
+                "events": r["events"],
+                "status": r["status"],
+            }
+        )
+    for name, ref in data["references"].items():
+        scenes.setdefault(name, []).append(
+            {
+                "method": f"reference_{ref.get('driver', 'DOP853')}@{_at(ref['rtol'])}",
+                "error_deg": ref["floor_deg"],
+                "seconds": ref["seconds"],
+                "events": ref.get("events"),
+                "status": "reference (error: its floor)",
+            }
+        )
+    return {
+        "measured": data.get("measured"),
+        "machine": data.get("machine"),
+        "goals": data["goals"],
+        "scenes": scenes,
+    }
+
+
 def write_outputs(data: dict, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
+    (out / "work_precision.json").write_text(
+        json.dumps(work_precision_table(data), indent=1, default=float)
+    )
     (out / "sim_work_precision.json").write_text(json.dumps(data, indent=1, default=float))
     (out / "sim_work_precision.md").write_text(markdown(data))
     plot_work_precision(data, out / "sim_work_precision.png")

@@ -239,12 +239,34 @@ class EdgeSweep(OperatorScript):
         return pos, vel
 
 
+@dataclass
+class Toggling(OperatorScript):
+    """The intent jumps between two angles every ``period_s`` (held between:
+    the bone force is a square wave; the numerical hard case of a force that
+    toggles each millisecond against a stiff contact)."""
+
+    rest_deg: float = 40.0
+    press_deg: float = 50.0
+    period_s: float = 1e-3
+    hold_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not self.period_s > 0:
+            raise ValueError("period_s must be > 0")
+        self.duration_s = self.hold_s
+
+    def intent_deg(self, t_s: float) -> tuple[float, float]:
+        k = math.floor(t_s / self.period_s + 1e-9)
+        return (self.press_deg if k % 2 == 0 else self.rest_deg), 0.0
+
+
 SCRIPTS: dict[str, type[OperatorScript]] = {
     "slow_approach": SlowApproach,
     "fast_grasp": FastGrasp,
     "tapping": Tapping,
     "press_and_hold": PressAndHold,
     "edge_sweep": EdgeSweep,
+    "toggling": Toggling,
 }
 
 
@@ -270,6 +292,7 @@ PARAM_RANGES: dict[str, Range] = {
     "approach_speed_deg_s": _SPEED,
     "start_s": _TIME,
     "hold_s": _TIME,
+    "period_s": Range(1e-6, 10.0, "s"),
     "rate_hz": _FREQUENCY,
     "sweep_hz": _FREQUENCY,
     "taps": _COUNT,
