@@ -313,15 +313,25 @@ def scaling(quick: bool) -> dict:
 def real_time_factors(quick: bool) -> dict:
     """Steady-state real-time factor of 1 kHz trials, by effect.
 
-    Each configuration runs like ``experiments run``: peak tracking on, the
-    energy observer only where the configuration names it (so "none" and
-    "only energy_observer" differ by its cost). 1 s of warm-up, then 3 s
+    Each configuration runs the scene's world as it is (no peak tracking:
+    these scenes do not ask for a peak), the energy observer only where the
+    configuration names it (so "none" and "only energy_observer" differ by
+    its cost); each effect alone on the scene where it acts (the wall's on
+    all_effects_1khz, the servo drum's on decaff_all_effects). 1 s of warm-up, then 3 s
     windows; interleaved rounds over all configurations, best window kept
     (the machine is shared: the best window is the least disturbed one).
     """
-    base = REPO / "scenes" / "all_effects_1khz.toml"
-    configs: dict[str, list[str] | None] = {"all": None, "none": []}
-    configs.update({name: [name] for name in EFFECTS})
+    wall_base = REPO / "scenes" / "all_effects_1khz.toml"
+    drum_base = REPO / "scenes" / "decaff_all_effects.toml"
+    wall_effects = set(load_scene(wall_base).effects)
+    configs: dict[str, tuple[Path, list[str] | None]] = {
+        "all": (wall_base, None),
+        "none": (wall_base, []),
+    }
+    for name in EFFECTS:  # each effect alone, on the scene where it acts
+        configs[name] = (wall_base if name in wall_effects else drum_base, [name])
+    configs["all (servo drum)"] = (drum_base, None)
+    configs["none (servo drum)"] = (drum_base, [])
     if quick:
         configs = {k: configs[k] for k in ("all", "none", "energy_observer")}
     best: dict[str, float] = dict.fromkeys(configs, 0.0)
@@ -329,13 +339,13 @@ def real_time_factors(quick: bool) -> dict:
     observer: dict[str, bool] = {}
     rounds, windows = (1, 1) if quick else (3, 4)
     for _round in range(rounds):
-        for name, only in configs.items():
+        for name, (base, only) in configs.items():
             scene = load_scene(base, ["scene.duration_s=100"])
             if only is not None:
                 scene = dataclasses.replace(
                     scene, effects={k: v for k, v in scene.effects.items() if k in only}
                 )
-            dev = scene.build_device(track_peak=True)
+            dev = scene.build_device()  # peak tracking only where a scene asks for it
             observer[name] = dev.world.track_energy
             for k in range(1, 1001):
                 dev.read(k / 1000)

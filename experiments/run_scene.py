@@ -88,7 +88,8 @@ def drive(
 def run_scene(scene: Scene) -> dict[str, Any]:
     """Run ``scene`` and return the report (see the module docstring)."""
     t0 = time.perf_counter()
-    device = scene.build_device(track_peak=True)  # energy only if the scene names it
+    # the peak only if the scene's outputs ask for it, energy only if it names the observer
+    device = scene.build_device(track_peak=scene.wants_peak)
     world = device.world
     controller = CONTROLLERS[scene.controller](scene, device)
     finger_deg: list[float] = []
@@ -119,7 +120,7 @@ def run_scene(scene: Scene) -> dict[str, Any]:
         "scene": scene.name,
         "controller": scene.controller,
         "effects": sorted(scene.effects),
-        "peak_penetration_deg": max(0.0, peak_deg - surface),
+        "peak_penetration_deg": max(0.0, peak_deg - surface) if scene.wants_peak else None,
         "contact_error_deg": None if first is None else m_to_deg(first, r) - surface,
         "oscillation_deg": max(last) - min(last),
         "peak_force_n": peak_force[0],

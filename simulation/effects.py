@@ -30,7 +30,15 @@ from shared.ranges import Range
 
 from .params import deg_to_m, m_to_deg
 
-__all__ = ["EFFECTS", "Effect", "EffectError", "WorldBuild", "build_effects", "effect_rng"]
+__all__ = [
+    "EFFECTS",
+    "Effect",
+    "EffectError",
+    "WorldBuild",
+    "build_effects",
+    "effect_rng",
+    "inert_effects",
+]
 
 
 class EffectError(ValueError):
@@ -81,6 +89,10 @@ class Effect:
     #: the stated range of every numeric parameter (inf is allowed only as its neutral value)
     ranges: ClassVar[dict[str, Range]] = {}
     doc: ClassVar[str] = ""
+    #: what the effect acts on: "" (always something: sensors, the operator's
+    #: intent, the observer), "servo drum" (the drum's actuator and its
+    #: commands) or "sampled wall" (the traditional wall's samples and force).
+    acts_on: ClassVar[str] = ""
 
     def __init__(self, values: Mapping[str, Any], rng: np.random.Generator) -> None:
         self.values = {**self.params, **values}
@@ -94,6 +106,7 @@ class Effect:
 
 
 class ActuatorLag(Effect):
+    acts_on = "servo drum"
     name = "actuator_lag"
     params = {"tau_s": 0.005}
     ranges = {"tau_s": Range(0.0, 1.0, "s")}
@@ -105,6 +118,7 @@ class ActuatorLag(Effect):
 
 
 class SlewLimit(Effect):
+    acts_on = "servo drum"
     name = "slew_limit"
     params = {"max_deg_per_s": 600.0}
     ranges = {"max_deg_per_s": Range(0.0, 1e6, "deg/s")}
@@ -116,6 +130,7 @@ class SlewLimit(Effect):
 
 
 class PwmRipple(Effect):
+    acts_on = "servo drum"
     name = "pwm_ripple"
     params = {"relay_delay_s": 75e-6}
     ranges = {"relay_delay_s": Range(0.0, 0.1, "s")}
@@ -175,6 +190,7 @@ class SensorNoise(Effect):
 
 
 class CableFriction(Effect):
+    acts_on = "servo drum"
     name = "cable_friction"
     params = {"coefficient": 0.2, "stick_speed_m_per_s": 1e-3}
     ranges = {
@@ -204,6 +220,7 @@ class CableFriction(Effect):
 
 
 class WireTime(Effect):
+    acts_on = "sampled wall"
     name = "wire_time"
     params = {"baud": 9600.0, "bytes_per_exchange": 2, "bits_per_byte": 10}
     ranges = {
@@ -220,6 +237,7 @@ class WireTime(Effect):
 
 
 class TransportDelay(Effect):
+    acts_on = "sampled wall"
     name = "transport_delay"
     params = {"delay_s": 0.01}
     ranges = {"delay_s": Range(0.0, 10.0, "s")}
@@ -231,6 +249,7 @@ class TransportDelay(Effect):
 
 
 class ProtocolQuantization(Effect):
+    acts_on = "sampled wall"
     name = "protocol_quantization"
     params = {"step_deg": 1.0}
     ranges = {"step_deg": Range(0.0, 180.0, "deg")}
@@ -314,6 +333,24 @@ def _check_value(effect: type[Effect], key: str, value: Any) -> Any:
     if what is not None:
         raise EffectError(f"{where} = {value!r} {what}: expected {rng.describe()}{off}")
     return x
+
+
+def inert_effects(
+    spec: Mapping[str, Any], *, servo_drum: bool, sampled_wall: bool
+) -> list[tuple[str, str]]:
+    """``(name, what it acts on)`` for each declared, non-neutral effect that has
+    nothing to act on in a world with (or without) a servo drum and a sampled wall."""
+    present = {"servo drum": servo_drum, "sampled wall": sampled_wall}
+    out = []
+    for name, cls in EFFECTS.items():
+        if name not in spec or not cls.acts_on or present[cls.acts_on]:
+            continue
+        values = spec[name]
+        values = {} if values is True else dict(values) if isinstance(values, Mapping) else {}
+        if all(values.get(k, cls.params[k]) == v for k, v in cls.neutral.items()):
+            continue  # declared at its neutral setting: off, nothing to refuse
+        out.append((name, cls.acts_on))
+    return out
 
 
 def build_effects(

@@ -6,7 +6,9 @@ names the key, the value and what was expected (:class:`SceneError`).
 keys, values parsed as TOML, falling back to a plain string), so a sweep
 needs no new files. Tables:
 
-``[scene]``     name, description, duration_s, seed, controller, record_rate_hz
+``[scene]``     name, description, duration_s, seed, controller, record_rate_hz,
+                peak (true: the run reports the located peak penetration, so
+                the world tracks it; false: no peak tracking, nothing paid)
 ``[world]``     drum ("servo" | "fixed" | "none"), coupled, initial_deg,
                 fixed_drum_deg, initial_drum_deg, drum_target_deg,
                 max_step_s, operator_rate_hz
@@ -32,7 +34,7 @@ from typing import Any
 from shared.ranges import Range
 
 from .device import SimulatedDevice
-from .effects import EFFECTS, EffectError, WorldBuild, build_effects
+from .effects import EFFECTS, EffectError, WorldBuild, build_effects, inert_effects
 from .operator import SCRIPTS, OperatorScript, check_params, make_script, random_subject
 from .params import DrumBody, DrumParams, FingerParams, WallParams, WorldParams, deg_to_m
 from .world import World
@@ -61,6 +63,7 @@ SCENE_KEYS = {
     "seed": "uint",
     "controller": str,
     "record_rate_hz": _RATE,
+    "peak": bool,
 }
 WORLD_KEYS = {
     "drum": ("servo", "fixed", "none"),
@@ -192,6 +195,8 @@ class Scene:
     foot_released: tuple[tuple[float, float], ...]
     raw: Mapping[str, Any]
     kill_active: tuple[tuple[float, float], ...] = ()
+    #: the scene's outputs ask for the located peak (``[scene] peak``, default true).
+    wants_peak: bool = True
 
     @property
     def surface_deg(self) -> float:
@@ -377,8 +382,19 @@ def _parse(raw: Mapping[str, Any]) -> Scene:
         foot_released=tuple(released),
         raw=raw,
         kill_active=tuple(kill_active),
+        wants_peak=bool(sc.get("peak", True)),
     )
     scene.effect_build()  # validate effect parameters now
+    inert = inert_effects(
+        effects, servo_drum=params.drum is DrumBody.SERVO, sampled_wall=wall is not None
+    )
+    if inert:
+        name, needs = inert[0]
+        has = f"world.drum = {params.drum.value!r}" if needs == "servo drum" else "no [wall]"
+        raise SceneError(
+            f"effects.{name}: acts on the {needs}, and this scene has none ({has}); "
+            "remove it or give the scene one"
+        )
     return scene
 
 

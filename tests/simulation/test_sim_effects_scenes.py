@@ -88,7 +88,8 @@ def test_neutral_effect_is_bit_identical_to_absent(name: str, base: dict) -> Non
 
 def test_each_effect_has_its_own_random_stream() -> None:
     # the noise on the pots depends only on (seed, effect name), not on other effects
-    base = {**SERVO_SCENE, "world": {"drum": "fixed", "fixed_drum_deg": 60.0}}
+    # (a servo drum: pwm_ripple acts only on one, and a scene refuses an inert effect)
+    base = SERVO_SCENE
 
     def noise(effects: dict) -> list[float]:
         dev = parse_scene({**base, "effects": effects}).build_device()
