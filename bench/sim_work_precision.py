@@ -674,6 +674,8 @@ def run(quick: bool = False, out: Path = OUT) -> dict:
         "time_to_accuracy": tta,
         "goals": goals(tta, refs),
     }
+    out.mkdir(parents=True, exist_ok=True)  # the scenes' runs survive a later failure
+    (out / "sim_work_precision.partial.json").write_text(json.dumps(data, indent=1, default=float))
     print("scaling ...", file=sys.stderr, flush=True)
     data["scaling"] = scaling(quick)
     data["real_time"] = real_time_factors(quick)
