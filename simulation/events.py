@@ -16,8 +16,10 @@ current mode, **cannot miss a crossing deeper than**
 2. a piece whose end has ``g >= 0`` brackets a crossing; any other piece
    that is not ruled out is halved (exact states at the cut, earliest half
    first) until its bound exceeds its ends' values by less than the floor:
-   then ``g`` stays below ``max(g(a), g(b)) + floor < floor`` in it. Such a
-   piece is still examined the old way (a maximum of ``g`` at a zero of
+   then ``g`` stays below ``max(g(a), g(b)) + floor < floor`` in it. A piece
+   whose curvature bound shows ``g'' < 0`` throughout (concave: one maximum
+   at most) is decided at once by that maximum (the zero of ``g'``), without
+   halving. A sub-floor piece is still examined the old way (a maximum of ``g`` at a zero of
    ``g'``, + to -), which catches most grazes shallower than the floor too;
 3. the first bracket is refined with Brent's method on the exact state.
 
@@ -248,12 +250,23 @@ def first_crossing(
         if a > stop:
             continue
         if gb_ >= 0.0:
-            # a crossing in [a, b]; the first one once g is monotone here
+            # a crossing in [a, b]; the first one once g is monotone or concave here
             if b - a <= MIN_PIECE_S or path.rate_lower(a, b) > 0.0:
                 return _polish(mode, fn, s0, u, _root(g_at, a, b), h_s)
+            if path.concave(a, b):
+                # one maximum at most; with g(b) >= 0 after it (a root at b too) the
+                # first crossing lies before the maximum
+                t = _graze(path, g_at, a, b) if path.rate(b) < 0.0 else None
+                return _polish(mode, fn, s0, u, _root(g_at, a, b) if t is None else t, h_s)
         else:
             upper = path.upper(a, b, ga)
             if upper < 0.0:
+                continue
+            if path.concave(a, b):
+                # one maximum at most: at the zero of g' (if inside); exact, no halving
+                t = _graze(path, g_at, a, b)
+                if t is not None:
+                    return _polish(mode, fn, s0, u, t, h_s)
                 continue
             if upper - max(ga, gb_) < PENETRATION_FLOOR_M or b - a <= MIN_PIECE_S:
                 t = _graze(path, g_at, a, b)

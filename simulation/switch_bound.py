@@ -227,6 +227,12 @@ class ModalForm:
             size += m * abs(beta) * grow
         return max(per_term, min(start, end) - slack) - MARGIN_REL * size
 
+    def curvature_upper(self, betas: Sequence[complex], length_s: float) -> float:
+        """An upper bound of ``g''`` over ``[a, a + L]`` (:meth:`rate_lower` of ``-g''``)."""
+        return -self.rate_lower(
+            tuple(-b * lm for b, lm in zip(betas, self.lambdas, strict=True)), length_s
+        )
+
 
 class ModalPath:
     """``g`` along one segment from ``(s0, u)``, analytically (no matrix exponentials)."""
@@ -251,6 +257,11 @@ class ModalPath:
     def rate_lower(self, a: float, b: float) -> float:
         betas = self.b0 if a == 0.0 else self.form.shifted(self.b0, a)
         return self.form.rate_lower(betas, b - a)
+
+    def concave(self, a: float, b: float) -> bool:
+        """True when ``g'' < 0`` throughout ``[a, b]`` (one maximum at most)."""
+        betas = self.b0 if a == 0.0 else self.form.shifted(self.b0, a)
+        return self.form.curvature_upper(betas, b - a) < 0.0
 
 
 class ExactPath:
@@ -285,6 +296,9 @@ class ExactPath:
 
     def rate_lower(self, a: float, b: float) -> float:
         return -math.inf  # no cheap bound: the search bisects to the time tolerance
+
+    def concave(self, a: float, b: float) -> bool:
+        return False
 
 
 def modal_form(a: np.ndarray, b: np.ndarray, c: Sequence[float]) -> ModalForm:
