@@ -176,7 +176,7 @@ def build_parser() -> argparse.ArgumentParser:
         "depth_deg 0..180 deg; amplitude_deg, final_amplitude_deg a positive number up to "
         "90 deg; speed_deg_s, peak_speed_deg_s, approach_speed_deg_s a positive number up "
         "to 20000 deg/s; start_s, hold_s 0..3600 s; rate_hz, sweep_hz a positive number up "
-        "to 100 Hz; taps, sweeps a whole number 1..100000",
+        "to 100 Hz; taps, sweeps a whole number 1..100000; period_s 1e-06..10 s",
     )
     FLAG_RANGES.add(
         dev,
