@@ -97,7 +97,9 @@ __all__ = [
     "Controller",
     "DecaffA",
     "DecaffB",
+    "DecaffLocal",
     "DrumTracker",
+    "LOCAL_RENDERING",
     "ExchangeContext",
     "FingerState",
     "PassivityControlled",
@@ -461,6 +463,174 @@ class DecaffA(_ContactLaw, Controller):
             return ControlOutput(ControlMode.FREE, finger.beta_deg + self.alpha_max_deg)
         beta = self._beta_ref if self.use_sent_beta else finger.beta_deg
         return ControlOutput(ControlMode.FREE, beta + a)
+
+
+class DecaffLocal(DecaffA):
+    """DECAFF-A with the local impedance rendering (the ``local`` coding).
+
+    The pre-contact law is DECAFF-A's (alpha codes, the latch ``gamma* = beta
+    + alpha``). The display also announces the surface's K and B
+    (``protocol.impedance_codes``, with its class); once latched on a soft
+    surface the device renders it itself, every control cycle::
+
+        F = K x + B x',   x = r * radians(beta - gamma*) > 0
+
+    from its own beta and beta' (the core's backward difference over
+    ``velocity_window`` cycles), duty ``Phi = F / F_max`` clipped to 0..1. So
+    the rate that limits what renders is the device's loop, not the exchange.
+    Before the finger reaches ``gamma*`` the drum waits there as a stop
+    (HOLD); within ``stop_tolerance_deg`` of it the drum yields to the law;
+    the outward stop of the shared contact law applies (the drum never pushes
+    the finger out past ``gamma*``).
+
+    The stability guard (:func:`shared.render_guard.guard`, this loop's period
+    and velocity window) decides what is rendered: the announced surface, the
+    nearest stable one, or the drum as a stop; said once in :attr:`notes`
+    (and kept in :attr:`rendering`). A rigid class is a stop as in DECAFF-A.
+
+    The display's force code stays the fallback (no K and B announced yet:
+    DECAFF-A's law) and the check: each force code is compared with this law
+    evaluated as the display does (whole-degree betas sent, their difference
+    over T); a disagreement beyond :meth:`check_bound_percent` is counted in
+    :attr:`disagreements` and the first one noted.
+    """
+
+    name = "decaff-a-local"
+    coding = "local"
+    needs_coding = "local"
+
+    def __init__(
+        self,
+        alpha_star_deg: float = DEVICE.alpha_star_a_deg,
+        alpha_max_deg: float = ALPHA_MAX_DEG,
+        *,
+        control_period_s: float = DEVICE.control_period_s,
+        velocity_window: int = DEVICE.velocity_window,
+        fingertip_length_m: float = DEVICE.fingertip_radius_m,
+        f_max_n: float = DEVICE.f_max_n,
+        **options: object,
+    ) -> None:
+        for name, v in (
+            ("control_period_s", control_period_s),
+            ("fingertip_length_m", fingertip_length_m),
+            ("f_max_n", f_max_n),
+        ):
+            if isinstance(v, bool) or not (
+                isinstance(v, (int, float)) and math.isfinite(v) and v > 0
+            ):
+                raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+        if isinstance(velocity_window, bool) or not (
+            isinstance(velocity_window, int) and velocity_window >= 1
+        ):
+            raise ValueError(
+                f"velocity_window must be a whole number >= 1, got {velocity_window!r}"
+            )
+        self.control_period_s = float(control_period_s)
+        self.velocity_window = velocity_window
+        self.fingertip_length_m = float(fingertip_length_m)
+        self.f_max_n = float(f_max_n)
+        #: the announced surface (coded K, B) and what the guard renders it as
+        self.impedance: tuple[float, float] | None = None
+        self.rendering = None
+        #: force codes that disagreed with the local law beyond the bound
+        self.disagreements = 0
+        self.checks = 0
+        super().__init__(alpha_star_deg, alpha_max_deg, **options)  # type: ignore[arg-type]
+
+    def on_impedance(self, stiffness_n_per_m: float, damping_n_s_per_m: float) -> None:
+        """Take in the display's K (N/m) and B (N·s/m) announcement (kept across reset)."""
+        new = (float(stiffness_n_per_m), float(damping_n_s_per_m))
+        if new == self.impedance and self.rendering is not None:
+            return
+        self.impedance = new
+        self._rerender()
+
+    def on_surface_class(self, rigid: bool) -> None:
+        before = self.surface_class
+        super().on_surface_class(rigid)
+        if self.surface_class != before and self.impedance is not None:
+            self._rerender()
+
+    def _rerender(self) -> None:
+        from shared.render_guard import guard
+
+        k, b = self.impedance  # type: ignore[misc]
+        r = guard(
+            k,
+            b,
+            self.control_period_s,
+            velocity_window=self.velocity_window,
+            rigid=self.surface_class == "rigid",
+        )
+        if self.rendering is None or r != self.rendering:
+            self.rendering = r
+            self.notes.append(f"rendering: {r.line()}")
+
+    def _local_duty(self, beta_deg: float, beta_dot_deg_s: float) -> float:
+        r = self.rendering
+        assert r is not None and self.latched_deg is not None
+        x = self.fingertip_length_m * math.radians(beta_deg - self.latched_deg)
+        if x <= 0.0:
+            return 0.0
+        v = self.fingertip_length_m * math.radians(beta_dot_deg_s)
+        f = r.k_n_per_m * x + r.b_n_s_per_m * v
+        return min(max(f / self.f_max_n, 0.0), 1.0)
+
+    def check_bound_percent(self) -> float:
+        """How far (percent of F_max) a display's force code may differ from the local law.
+
+        The display's surface is where its own K acts and the latch is the
+        wire's whole degree of it (up to 1 deg apart), its K and B carried
+        within 1.2 % by the announcement, the code rounded to 1 %: the bound
+        is the spring of one degree, 5 % of the force, plus 2 points.
+        """
+        r = self.rendering
+        k = r.k_n_per_m if r is not None else 0.0
+        return 100.0 * k * self.fingertip_length_m * math.radians(1.0) / self.f_max_n + 2.0
+
+    def on_command(self, msg: PreContact | Force | Status, ctx: ExchangeContext) -> None:
+        super().on_command(msg, ctx)
+        r = self.rendering
+        if not (isinstance(msg, Force) and r is not None and r.rendered_as == "local"):
+            return
+        if self.latched_deg is None or self.provisional or self.surface_class != "soft":
+            return
+        betas = ctx.sent_betas_deg or (ctx.beta_sent_deg,)
+        t = max(ctx.exchange_period_s, 1e-9)
+        step = betas[-1] - betas[-2] if len(betas) >= 2 else 0.0
+        rad = self.fingertip_length_m * math.pi / 180.0
+        x = rad * (ctx.beta_sent_deg - self.latched_deg)
+        f = r.k_n_per_m * x + r.b_n_s_per_m * rad * step / t if x > 0 else 0.0
+        want = 100.0 * min(max(f / self.f_max_n, 0.0), 1.0)
+        self.checks += 1
+        bound = self.check_bound_percent() + 0.05 * want
+        if abs(msg.percent - want) > bound:
+            self.disagreements += 1
+            if self.disagreements == 1:
+                self.notes.append(
+                    f"check: the display's force {msg.percent} % differs from the local "
+                    f"law's {want:.1f} % at beta {ctx.beta_sent_deg:g} deg by more than "
+                    f"{bound:.1f} % (counted from now on, this note once)"
+                )
+
+    def output(self, finger: FingerState) -> ControlOutput:
+        r = self.rendering
+        g = self.latched_deg
+        if r is None or g is None or self.provisional or self.surface_class != "soft":
+            return super().output(finger)
+        if r.rendered_as == "stop":
+            return ControlOutput(ControlMode.HOLD, g)
+        if finger.beta_deg < g - self.stop_tolerance_deg:
+            return ControlOutput(ControlMode.HOLD, g)  # the drum waits at the surface
+        duty = self._local_duty(finger.beta_deg, finger.beta_dot_deg_s)
+        drum = finger.drum_deg if math.isfinite(finger.drum_deg) else finger.beta_deg
+        if self._stop_engaged and duty > 0 and drum < g - self.stop_tolerance_deg / 4:
+            return ControlOutput(ControlMode.HOLD, g)
+        self._stop_engaged = False
+        if duty > 0 and drum < g - self.stop_tolerance_deg:
+            self._stop_engaged = True  # the drum would push the finger out past gamma*
+            return ControlOutput(ControlMode.HOLD, g)
+        return ControlOutput(ControlMode.FORCE, g, duty)
 
 
 class DecaffB(_ContactLaw, Controller):
@@ -845,6 +1015,8 @@ class PassivityControlled(Traditional):
 CONTROLLERS: dict[str, type[Controller]] = {
     c.name: c for c in (DecaffA, DecaffB, Traditional, BrakingPulse, PassivityControlled)
 }
+#: Laws with a rendering of their own (``haptic-pc --rendering local``), by name.
+LOCAL_RENDERING: dict[str, type[Controller]] = {"decaff-a": DecaffLocal}
 #: The controllers' names, in the order the command lines and the demo offer them.
 CONTROLLER_NAMES: tuple[str, ...] = tuple(CONTROLLERS)
 
@@ -852,7 +1024,7 @@ CONTROLLER_NAMES: tuple[str, ...] = tuple(CONTROLLERS)
 def make_controller(name: str, **params: object) -> Controller:
     """A controller by its CLI name with keyword parameters."""
     try:
-        cls = CONTROLLERS[name]
+        cls = {**CONTROLLERS, DecaffLocal.name: DecaffLocal}[name]
     except KeyError:
         raise ValueError(
             f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}"

@@ -232,6 +232,8 @@ class HapticCore:
         self._mode_reported: int | None = None
         self._sent: collections.deque[float] = collections.deque(maxlen=64)
         self._events: list[str] = []
+        #: the local coding's K / B announcements, assembled (``protocol._impedance``)
+        self._impedance = protocol.ImpedanceAssembler()
 
     # -- pieces ------------------------------------------------------------
 
@@ -275,6 +277,13 @@ class HapticCore:
         """One link event (or, without a connection, a bare command message)."""
         if isinstance(item, Announcement):
             item = item.message
+        if isinstance(item, Status) and protocol.is_impedance_code(item.code):
+            # the local coding's K and B (announcements: no reply, no FIFO slot)
+            done = self._impedance.feed(item.code)
+            take = getattr(self.controller, "on_impedance", None)
+            if done is not None and take is not None:
+                take(done.stiffness_n_per_m, done.damping_n_s_per_m)
+            return
         if isinstance(item, Status) and item.code in protocol.ANNOUNCEMENTS:
             self._surface_class(item.code is StatusCode.SURFACE_RIGID)
             return

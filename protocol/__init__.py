@@ -58,6 +58,16 @@ from ._events import (
     ReportFrame,
 )
 from ._frames import FRAME_TRANSITIONS, FrameAssembler, FramePhase, frame_bytes
+from ._impedance import (
+    IMPEDANCE_BASE,
+    IMPEDANCE_LEVELS,
+    ImpedanceAnnounced,
+    ImpedanceAssembler,
+    impedance_codes,
+    impedance_level,
+    impedance_value,
+    is_impedance_code,
+)
 from ._joints import (
     MECHANISM_JOINTS,
     JointCode,
@@ -76,6 +86,7 @@ from ._table import (
     FORCE_MAX_PERCENT,
     FORCE_OFFSET,
     FRAME_SEQUENCE,
+    IMPEDANCE_DIGITS,
     MAX_FINGERS,
     MAX_SLOTS,
     MECHANISM_CODES,
@@ -103,6 +114,15 @@ from ._zone import (
 )
 
 __all__ = [
+    "IMPEDANCE_BASE",
+    "IMPEDANCE_DIGITS",
+    "IMPEDANCE_LEVELS",
+    "ImpedanceAnnounced",
+    "ImpedanceAssembler",
+    "impedance_codes",
+    "impedance_level",
+    "impedance_value",
+    "is_impedance_code",
     "CODING_CODES",
     "CODING_NAMES",
     "STATUS_ROLE",

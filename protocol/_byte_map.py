@@ -11,6 +11,7 @@ from ._messages import FingerAngle, Force, Invalid, PreContact, Status
 from ._table import (
     FORCE_OFFSET,
     FRAME_SEQUENCE,
+    IMPEDANCE_DIGITS,
     PERIOD_HIGH,
     PERIOD_LOW,
     STATUS_MEANING,
@@ -27,6 +28,11 @@ _GROUPS = (
     ),
     (PERIOD_HIGH, "exchange period announcement, first code: h = byte - {first}"),
     (PERIOD_LOW, "its second code: l = byte - {first}; T = 8 h + l ms (1..95)"),
+    (
+        IMPEDANCE_DIGITS,
+        "local coding: a K or B level digit d = byte - {first}, three after their mark "
+        "(n = 64 d1 + 8 d2 + d3)",
+    ),
 )
 
 

@@ -533,7 +533,9 @@ class HapticConnection(_Connection):
         self._period_bytes = b"" if exchange_period_ms is None else period_codes(exchange_period_ms)
         self.exchange_period_ms = exchange_period_ms
         if coding not in CODING_CODES:
-            raise ValueError(f"coding must be decaff-a, decaff-b or None (either), got {coding!r}")
+            raise ValueError(
+                f"coding must be decaff-a, decaff-b, local or None (either), got {coding!r}"
+            )
         super().__init__(
             watchdog_s=watchdog_s, max_bytes_per_call=max_bytes_per_call, decode=decode_command
         )
@@ -859,8 +861,8 @@ class DisplayConnection(_Connection):
             check_fingers("fingers", fingers)
         if mechanism is not None:
             mechanism_slots(mechanism)  # ValueError for an unknown mechanism
-        if coding not in ("decaff-a", "decaff-b"):
-            raise ValueError(f"coding must be decaff-a or decaff-b, got {coding!r}")
+        if coding not in ("decaff-a", "decaff-b", "local"):
+            raise ValueError(f"coding must be decaff-a, decaff-b or local, got {coding!r}")
         super().__init__(
             watchdog_s=watchdog_s, max_bytes_per_call=max_bytes_per_call, decode=decode_report
         )

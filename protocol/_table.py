@@ -10,8 +10,9 @@ Directions:
 * *command*: vr_pc -> haptic_pc (pre-contact distance alpha or force percent).
 
 Replies and announcements: every command-direction byte is the reply to one
-beta report, except the codes in :data:`ANNOUNCEMENTS`. Those (today
-``SURFACE_RIGID`` / ``SURFACE_SOFT``) are sent by the display unsolicited —
+beta report, except the codes in :data:`ANNOUNCEMENTS`. Those (the
+``SURFACE_RIGID`` / ``SURFACE_SOFT`` class and, with the local coding, the
+surface's K and B right after it) are sent by the display unsolicited —
 at the start of a run, whenever the surface's class changes, and again every
 second so a lost byte heals — always right *after* the reply of the exchange
 they accompany (so the reply itself is never delayed). Whoever pairs replies
@@ -144,6 +145,23 @@ class StatusCode(enum.IntEnum):
     #: offer, when it shows a mechanism).
     MECHANISM_ACCEPTED = 0xDE  # 222
     MECHANISM_REFUSED = 0xDF  # 223
+    #: The local impedance coding (``protocol._impedance``): haptic_pc renders soft
+    #: surfaces itself, F = K x + B x' every control cycle, from the K and B the display
+    #: announces; the exchange carries DECAFF-A's alpha and force codes as before.
+    CODING_LOCAL = 0xCF  # 207
+    #: The display announces the surface's K and B (local coding only): a mark, then
+    #: three IMPEDANCE_DIGIT_d codes, level n = 64 d1 + 8 d2 + d3 (0..511) on a log
+    #: grid (``protocol.impedance_value``); sent after the surface class, K then B.
+    STIFFNESS = 0x9A  # 154
+    DAMPING = 0x9B  # 155
+    IMPEDANCE_DIGIT_0 = 0x9C  # 156
+    IMPEDANCE_DIGIT_1 = 0x9D
+    IMPEDANCE_DIGIT_2 = 0x9E
+    IMPEDANCE_DIGIT_3 = 0x9F
+    IMPEDANCE_DIGIT_4 = 0xA0
+    IMPEDANCE_DIGIT_5 = 0xA1
+    IMPEDANCE_DIGIT_6 = 0xA2
+    IMPEDANCE_DIGIT_7 = 0xA3  # 163
 
 
 class Direction(enum.Enum):
@@ -177,6 +195,12 @@ STATUS_DIRECTIONS: dict[StatusCode, frozenset[Direction]] = {
     **{c: frozenset({Direction.COMMAND}) for c in StatusCode if c.name.startswith("MECHANISM_")},
     **{code: _BOTH for code in StatusCode if code.name.startswith("FRAME_")},
     **{c: frozenset({Direction.REPORT}) for c in StatusCode if c.name.startswith("PERIOD_")},
+    StatusCode.CODING_LOCAL: frozenset({Direction.REPORT}),
+    **{
+        c: frozenset({Direction.COMMAND})
+        for c in StatusCode
+        if c.name.startswith(("STIFFNESS", "DAMPING", "IMPEDANCE_"))
+    },
 }
 
 
@@ -227,12 +251,19 @@ STATUS_ROLE: dict[StatusCode, Role] = {
     },
     **{code: Role.FRAME for code in StatusCode if code.name.startswith("FRAME_")},
     **{code: Role.LINK for code in StatusCode if code.name.startswith("PERIOD_")},
+    StatusCode.CODING_LOCAL: Role.LINK,
+    **{
+        code: Role.ANNOUNCEMENT
+        for code in StatusCode
+        if code.name.startswith(("STIFFNESS", "DAMPING", "IMPEDANCE_"))
+    },
 }
 
 #: The coding announcement for each controller coding name (None: either coding).
 CODING_CODES: dict[str | None, StatusCode] = {
     "decaff-a": StatusCode.CODING_ALPHA,
     "decaff-b": StatusCode.CODING_ZONE,
+    "local": StatusCode.CODING_LOCAL,
     None: StatusCode.CODING_FORCE_ONLY,
 }
 #: The reverse: the coding a CODING_* code asks for (None: either).
@@ -299,6 +330,15 @@ STATUS_MEANING: dict[StatusCode, str] = {
         code: "exchange period T = 8 h + l ms, second code: l = byte - 182"
         for code in StatusCode
         if code.name.startswith("PERIOD_LOW_")
+    },
+    StatusCode.CODING_LOCAL: "controller renders soft surfaces itself from the announced K "
+    "and B (alpha codes as DECAFF-A)",
+    StatusCode.STIFFNESS: "local coding: the surface's stiffness K follows in three digits",
+    StatusCode.DAMPING: "local coding: the surface's damping B follows in three digits",
+    **{
+        code: "K or B level digit d = byte - 156 (n = 64 d1 + 8 d2 + d3)"
+        for code in StatusCode
+        if code.name.startswith("IMPEDANCE_DIGIT_")
     },
 }
 
@@ -373,3 +413,9 @@ def _check_table() -> None:
 
 
 _check_table()
+
+
+#: The local coding's level digits in order (digit d is ``IMPEDANCE_DIGITS[d]``).
+IMPEDANCE_DIGITS: tuple[StatusCode, ...] = tuple(
+    sorted((c for c in StatusCode if c.name.startswith("IMPEDANCE_DIGIT_")), key=int)
+)

@@ -44,6 +44,11 @@ class DeviceSpec:
     alpha_star_a_deg: float = 30.0
     alpha_star_b_deg: float = 10.0
     drum_mass_kg: float = 0.05
+    #: haptic_pc's control loop period, s, and the cycles its beta' backward difference
+    #: spans (``haptic_pc.core.CoreConfig``'s defaults): the local impedance loop's rate
+    #: and velocity estimate, which the display's stability guard assumes.
+    control_period_s: float = 1e-3
+    velocity_window: int = 10
 
     @property
     def drum_brake_deg_s2(self) -> float:

@@ -40,6 +40,17 @@ fingertip length.
   so a lost byte heals: :attr:`ContactState.announcement`, sent right after
   the reply. haptic_pc holds a rigid surface as a position stop and renders a
   soft one by force control (:mod:`haptic_pc.controllers`).
+* Local impedance coding (``coding="local"``, haptic_pc's ``decaff-a-local``
+  announces it): alpha and force codes as DECAFF-A's, and with every class
+  announcement the surface's K and B (:func:`protocol.impedance_codes`, 8
+  bytes, :attr:`ContactState.impedance`); haptic_pc then renders the soft
+  surface at its own 1 kHz loop. Before announcing, the stability guard
+  (:func:`shared.render_guard.guard`, the device's nominal loop from
+  ``shared.spec.DEVICE``) decides what is rendered: the surface as asked, the
+  nearest stable one, or the drum as a stop (announced ``SURFACE_RIGID``);
+  :attr:`ContactModel.rendering` says which and why, and the force codes
+  (haptic_pc's fallback and check) use the rendered K and B. The guard's
+  numerics (numpy, scipy) are imported only for this coding.
 * A surface moved onto a held finger (the window's Shift+Down, or any
   :attr:`ContactModel.surface` replacement that puts the finger at least one
   degree inside): the model goes on computing the force for the new surface
@@ -96,8 +107,10 @@ __all__ = [
     "velocity_step_m_per_s",
 ]
 
-#: The two pre-contact codings: analog alpha (DECAFF-A) or binary zone (DECAFF-B).
-CODINGS = ("decaff-a", "decaff-b")
+#: The pre-contact codings: analog alpha (DECAFF-A), binary zone (DECAFF-B), or
+#: DECAFF-A's alpha with the surface's K and B announced for haptic_pc's own
+#: impedance loop (``local``; see the module docstring).
+CODINGS = ("decaff-a", "decaff-b", "local")
 
 #: Limits the menu, the CLI and the scene file all check against.
 SURFACE_MIN_DEG = 0.0
@@ -250,6 +263,8 @@ class ContactState:
         zone_depth_deg: the DECAFF-B zone depth used for this beta, deg.
         announcement: a ``SURFACE_RIGID`` / ``SURFACE_SOFT`` byte to send right
             after the reply, or None (see the module docstring).
+        impedance: the local coding's K and B announcement, sent right after
+            ``announcement`` (b"" otherwise).
         notice: a one-line message for the log when the surface was just moved
             onto the finger, else "".
     """
@@ -271,6 +286,7 @@ class ContactState:
     zone_depth_deg: float = 0.0
     announcement: int | None = None
     notice: str = ""
+    impedance: bytes = b""
 
     @property
     def in_contact(self) -> bool:
@@ -323,7 +339,8 @@ class ContactModel:
         self._ref: tuple[int, float] | None = None  # (beta, t) the velocity differences from
         self._velocity = 0.0
         self._betas: collections.deque[float] = collections.deque(maxlen=3)
-        self._announced: tuple[bool, float] | None = None  # (rigid, t) last announced
+        self._announced: tuple[object, float] | None = None  # (what, t) last announced
+        self._rendering: tuple[tuple[float, float], object] | None = None
         self._surface_seen: Surface | None = None  # the surface the last beta used
         #: How many times a surface was moved onto the finger (see the module docstring).
         self.moved_onto_finger = 0
@@ -341,16 +358,45 @@ class ContactModel:
 
     @property
     def rigid(self) -> bool:
-        """The current surface is rigid at wire resolution (:func:`surface_is_rigid`)."""
+        """The current surface is rigid at wire resolution (:func:`surface_is_rigid`), or
+        (local coding) the guard holds it by the drum as a stop."""
+        if self.params.coding == "local":
+            return self.rendering.rendered_as == "stop"
         return surface_is_rigid(self.surface.stiffness_n_per_m, self.params)
+
+    @property
+    def rendering(self):
+        """Local coding: what the guard renders the surface as
+        (:class:`shared.render_guard.Rendering`, of the announced, coded K and B);
+        None for the other codings (the display renders at the exchange)."""
+        if self.params.coding != "local":
+            return None
+        s = self.surface
+        key = (s.stiffness_n_per_m, s.damping_n_s_per_m)
+        if self._rendering is None or self._rendering[0] != key:
+            from shared.render_guard import guard
+
+            k = protocol.impedance_value(protocol.impedance_level(key[0], "stiffness"), "stiffness")
+            b = protocol.impedance_value(protocol.impedance_level(key[1], "damping"), "damping")
+            r = guard(
+                k,
+                b,
+                DEVICE.control_period_s,
+                velocity_window=DEVICE.velocity_window,
+                rigid=surface_is_rigid(key[0], self.params),
+            )
+            self._rendering = (key, r)
+        return self._rendering[1]
 
     def _announcement(self, rigid: bool, t: float) -> int | None:
         if not self.params.announce:
             return None
+        r = self.rendering
+        what = (rigid, None if r is None else (r.k_n_per_m, r.b_n_s_per_m))
         last = self._announced
-        if last is not None and last[0] == rigid and t - last[1] < self.params.announce_period_s:
+        if last is not None and last[0] == what and t - last[1] < self.params.announce_period_s:
             return None
-        self._announced = (rigid, t)
+        self._announced = (what, t)
         return int(StatusCode.SURFACE_RIGID if rigid else StatusCode.SURFACE_SOFT)
 
     # -- the model -----------------------------------------------------------
@@ -396,9 +442,15 @@ class ContactModel:
         alpha = min(s.position_deg - beta_deg, float(p.alpha_max_deg))
         pen_deg = max(0.0, beta_deg - s.position_deg)
         pen_m = p.fingertip_length_m * math.radians(pen_deg)
+        r = self.rendering
+        k_n, b_n = (
+            (s.stiffness_n_per_m, s.damping_n_s_per_m)
+            if r is None
+            else (r.k_n_per_m, r.b_n_s_per_m)
+        )
         if pen_deg > 0:
-            spring = s.stiffness_n_per_m * pen_m
-            damper = s.damping_n_s_per_m * v
+            spring = k_n * pen_m
+            damper = b_n * v
         else:
             spring = damper = 0.0
         raw = spring + damper
@@ -442,8 +494,11 @@ class ContactModel:
             reply_byte=protocol.encode_command(command),
             rigid=rigid,
             zone_depth_deg=zone,
-            announcement=self._announcement(rigid, t),
+            announcement=(ann := self._announcement(rigid, t)),
             notice=notice,
+            impedance=b""
+            if ann is None or r is None
+            else protocol.impedance_codes(r.k_n_per_m, r.b_n_s_per_m),
         )
         self.last = state
         return state

@@ -84,6 +84,7 @@ class DisplayPeer:
                 answers.append(state.reply_byte)
                 if state.announcement is not None:  # after the reply: never instead of it
                     answers.append(state.announcement)
+                answers += state.impedance  # the local coding's K and B, after the class
             elif isinstance(ev, ReportFrame):
                 conn = self.connection
                 states = self.hand.update([b.beta_deg for b in ev.betas], t_s)

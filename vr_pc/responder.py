@@ -262,6 +262,8 @@ class Responder:
                 done = self._clock()
                 if state.announcement is not None:  # after the reply: never delays it
                     self.endpoint.send(state.announcement)
+                if state.impedance:  # the local coding's K and B, after the class
+                    self.endpoint.write(state.impedance)
                 if state.notice:
                     log.warning("%s", state.notice)
                 answered += 1

@@ -87,10 +87,12 @@ def test_class_announced_first_on_change_and_every_period() -> None:
 
 
 def test_announcements_are_commands_not_replies() -> None:
-    assert protocol.ANNOUNCEMENTS == {StatusCode.SURFACE_RIGID, StatusCode.SURFACE_SOFT}
+    # the surface class, and (issue 24) the local coding's K and B announcements
+    local = {c for c in StatusCode if protocol.is_impedance_code(c)}
+    assert protocol.ANNOUNCEMENTS == {StatusCode.SURFACE_RIGID, StatusCode.SURFACE_SOFT} | local
     for code in protocol.ANNOUNCEMENTS:
         assert protocol.decode_command(int(code)) == Status(code)
-        assert 152 <= code <= 159  # the range reserved for this issue
+        assert 152 <= code <= 163  # 152..153 the class, 154..163 the local coding
 
 
 # -- the switching law ---------------------------------------------------------------------
