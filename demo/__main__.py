@@ -60,6 +60,12 @@ from demo.readout import (
     summary_table,
     terminal_width,
 )
+from demo.rendering import (
+    RENDERINGS,
+    operator_press_deg,
+    rendering_summary,
+    uses_local_rendering,
+)
 from demo.summary import find_presses, read_cycle_log, summarize_presses
 from haptic_pc.controllers import CONTROLLER_NAMES
 from haptic_pc.run_metadata import metadata_path, update_run_metadata
@@ -91,6 +97,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--stiffness", type=float, default=7142.0, help="K, N/m")
     p.add_argument("--damping", type=float, default=650.0, help="B, N s/m")
     p.add_argument("--exchange-hz", type=float, default=29.0, help="exchange rate S, Hz")
+    p.add_argument(
+        "--rendering",
+        choices=RENDERINGS,
+        default="local",
+        help="DECAFF-A with one finger: local = haptic-pc renders a soft surface at its own "
+        "loop from the K and B vr-pc announces (behind a stability guard); display = the "
+        "source's law, vr-pc's force code once an exchange (docs/local_rendering.md)",
+    )
     p.add_argument(
         "--operator",
         default="tap",
@@ -181,6 +195,11 @@ def build_parser() -> argparse.ArgumentParser:
 def operator_params(args: argparse.Namespace) -> list[str]:
     """The operator parameters: the user's, or for the default repeated grasps, ones that
     fit the surface and the run length."""
+    if args.operator in ("hold", "press_and_hold"):  # the run's surface, not the script's 60
+        given = {kv.partition("=")[0].strip() for kv in args.operator_param}
+        return [*args.operator_param] + (
+            [] if "surface_deg" in given else [f"surface_deg={args.surface:g}"]
+        )
     if args.operator_param or args.operator not in ("tap", "tapping"):
         return list(args.operator_param)
     rate = 1.5
@@ -191,6 +210,18 @@ def operator_params(args: argparse.Namespace) -> list[str]:
         f"rate_hz={rate:g}",
         f"taps={taps}",
     ]
+
+
+def _params_dict(pairs: list[str]) -> dict[str, float]:
+    """``KEY=VALUE`` operator parameters as numbers (ones that are not numbers left out)."""
+    out: dict[str, float] = {}
+    for kv in pairs:
+        key, _, value = kv.partition("=")
+        try:
+            out[key.strip()] = float(value)
+        except ValueError:
+            pass
+    return out
 
 
 class Run(MechanismRunMixin):
@@ -254,6 +285,11 @@ class Run(MechanismRunMixin):
             self.haptic_ready = self._wait_line(self.haptic, "READY", "haptic-pc")
             return
         coding = "decaff-b" if self.controller == "decaff-b" else "decaff-a"
+        self.local = uses_local_rendering(
+            args.rendering, self.controller, self.fingers, getattr(args, "mechanism", None)
+        )
+        if self.local:
+            coding = "local"
         vr = [
             str(BIN / "vr-pc"),
             "--port",
@@ -297,6 +333,8 @@ class Run(MechanismRunMixin):
             str(self.log_path),
             "--no-keys",
         ]
+        if self.local:
+            haptic += ["--rendering", "local"]
         if self.fingers > 1:
             operator = self.hand_operator()
         else:
@@ -537,6 +575,19 @@ class Run(MechanismRunMixin):
             "surface_deg": self.args.surface,
             "stiffness_n_per_m": self.args.stiffness,
             "damping_n_s_per_m": self.args.damping,
+            **rendering_summary(
+                local=getattr(self, "local", False),
+                stiffness_n_per_m=self.args.stiffness,
+                damping_n_s_per_m=self.args.damping,
+                exchange_hz=self.args.exchange_hz,
+                vr_stats=vr_stats,
+                haptic_stats=haptic_stats,
+                press_deg=operator_press_deg(
+                    self.args.operator,
+                    _params_dict(operator_params(self.args)),
+                    self.args.surface,
+                ),
+            ),
             "exchange_hz": self.args.exchange_hz,
             "seconds": duration,
             "loop_achieved_hz": haptic_stats.get("achieved_hz"),

@@ -291,6 +291,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     FLAG_RANGES.add(ctl, "--alpha-max", "DEG", "free lead", default=float(DEVICE.alpha_max_deg))
     ctl.add_argument(
+        "--rendering",
+        choices=("display", "local"),
+        default="display",
+        help="who renders a soft surface: display (the source's law: vr-pc's force code "
+        "each exchange, default) or local (DECAFF-A only: vr-pc announces K and B and "
+        "haptic-pc computes F = K x + B x' every control cycle, behind a stability "
+        "guard; the 'local' coding, docs/local_rendering.md)",
+    )
+    ctl.add_argument(
         "--zone",
         choices=("speed", "fixed"),
         default="speed",
@@ -440,8 +449,18 @@ def build_controller(args: argparse.Namespace):
     from .controllers import make_controller
 
     name = args.controller or "decaff-a"
+    rendering = getattr(args, "rendering", "display")
+    if rendering == "local" and name != "decaff-a":
+        raise ValueError(f"--rendering local is DECAFF-A's (--controller decaff-a), not {name}'s")
     if name == "decaff-a":
         a_star = DEVICE.alpha_star_a_deg if args.alpha_star is None else args.alpha_star
+        if rendering == "local":  # the guard's loop: this run's control rate
+            return make_controller(
+                "decaff-a-local",
+                alpha_star_deg=a_star,
+                alpha_max_deg=args.alpha_max,
+                control_period_s=1.0 / args.rate,
+            )
         return make_controller(name, alpha_star_deg=a_star, alpha_max_deg=args.alpha_max)
     if name == "decaff-b":
         a_star = DEVICE.alpha_star_b_deg if args.alpha_star is None else args.alpha_star
@@ -879,6 +898,13 @@ def _run(args: argparse.Namespace, log: logging.Logger, signals: app.StopSignals
                     }
                     for i, c in enumerate(core.cores)
                 ]
+            rendering = getattr(controller, "rendering", None)
+            if getattr(controller, "coding", None) == "local":
+                stats["rendering"] = {
+                    **(rendering.as_dict() if rendering is not None else {}),
+                    "checks": controller.checks,
+                    "disagreements": controller.disagreements,
+                }
             app.report_stats(stats, args.stats_json, log)
             return outcome.exit_code
 

@@ -793,6 +793,7 @@ def _stats(responder: Responder, run_info: dict) -> dict:
         "invalid_by_byte": {str(k): v for k, v in stats.invalid_by_byte.items()},
         "hellos": stats.hellos_received,
         "reply_latency": lat.as_dict(),
+        **({"rendering": r.as_dict()} if (r := responder.rendering) is not None else {}),
     }
 
 

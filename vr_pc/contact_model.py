@@ -90,6 +90,7 @@ from __future__ import annotations
 
 import collections
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 
@@ -104,6 +105,7 @@ __all__ = [
     "ContactState",
     "Surface",
     "surface_is_rigid",
+    "local_rendering",
     "velocity_step_m_per_s",
 ]
 
@@ -308,6 +310,27 @@ def surface_is_rigid(stiffness_n_per_m: float, params: ContactParams | None = No
     return isinstance(code, Force) and code.percent >= protocol.FORCE_MAX_PERCENT
 
 
+@functools.lru_cache(maxsize=256)
+def local_rendering(stiffness_n_per_m: float, damping_n_s_per_m: float, params: ContactParams):
+    """What the local coding renders a surface of K (N/m) and B (N·s/m) as: the stability
+    guard (:func:`shared.render_guard.guard`) on the announced (coded) K and B at the
+    device's nominal loop (``DEVICE.control_period_s``, ``DEVICE.velocity_window``); a
+    surface rigid at wire resolution is the drum's stop."""
+    from shared.render_guard import guard
+
+    k = protocol.impedance_value(
+        protocol.impedance_level(stiffness_n_per_m, "stiffness"), "stiffness"
+    )
+    b = protocol.impedance_value(protocol.impedance_level(damping_n_s_per_m, "damping"), "damping")
+    return guard(
+        k,
+        b,
+        DEVICE.control_period_s,
+        velocity_window=DEVICE.velocity_window,
+        rigid=surface_is_rigid(stiffness_n_per_m, params),
+    )
+
+
 def velocity_step_m_per_s(
     exchange_hz: float, fingertip_length_m: float = DEVICE.fingertip_radius_m
 ) -> float:
@@ -340,7 +363,6 @@ class ContactModel:
         self._velocity = 0.0
         self._betas: collections.deque[float] = collections.deque(maxlen=3)
         self._announced: tuple[object, float] | None = None  # (what, t) last announced
-        self._rendering: tuple[tuple[float, float], object] | None = None
         self._surface_seen: Surface | None = None  # the surface the last beta used
         #: How many times a surface was moved onto the finger (see the module docstring).
         self.moved_onto_finger = 0
@@ -372,21 +394,7 @@ class ContactModel:
         if self.params.coding != "local":
             return None
         s = self.surface
-        key = (s.stiffness_n_per_m, s.damping_n_s_per_m)
-        if self._rendering is None or self._rendering[0] != key:
-            from shared.render_guard import guard
-
-            k = protocol.impedance_value(protocol.impedance_level(key[0], "stiffness"), "stiffness")
-            b = protocol.impedance_value(protocol.impedance_level(key[1], "damping"), "damping")
-            r = guard(
-                k,
-                b,
-                DEVICE.control_period_s,
-                velocity_window=DEVICE.velocity_window,
-                rigid=surface_is_rigid(key[0], self.params),
-            )
-            self._rendering = (key, r)
-        return self._rendering[1]
+        return local_rendering(s.stiffness_n_per_m, s.damping_n_s_per_m, self.params)
 
     def _announcement(self, rigid: bool, t: float) -> int | None:
         if not self.params.announce:

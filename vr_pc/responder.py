@@ -177,6 +177,8 @@ class Responder:
         self.peer_force_only = False
         #: The exchange period haptic_pc announced, ms (None: none announced).
         self.peer_period_ms: int | None = None
+        #: The local coding's rendering (``shared.render_guard.Rendering``), or None.
+        self.rendering = None
         #: Why the link failed (LinkLost message), or None.
         self.lost: str | None = None
         #: Set when the thread has ended (stop, link lost, or an error).
@@ -264,6 +266,7 @@ class Responder:
                     self.endpoint.send(state.announcement)
                 if state.impedance:  # the local coding's K and B, after the class
                     self.endpoint.write(state.impedance)
+                    self._note_rendering()
                 if state.notice:
                     log.warning("%s", state.notice)
                 answered += 1
@@ -361,13 +364,19 @@ class Responder:
             self.link_error = ev.reason
             log.error("link error: %s", ev.reason)
 
+    def _note_rendering(self) -> None:
+        """The local coding's rendering, said once in the log per surface (HUD and STATS
+        read :attr:`rendering`)."""
+        r = self.model.rendering
+        if r is not None and r != self.rendering:
+            self.rendering = r
+            (log.warning if r.changed else log.info)("rendering: %s", r.line())
+
     def _on_coding(self, ev: CodingAnnounced) -> None:
         p = self.model.params
         if not ev.accepted:
             self.coding_locked_to = None
-            self.link_error = (
-                f"refused haptic_pc's coding {ev.coding} (vr-pc --coding {p.coding})"
-            )
+            self.link_error = f"refused haptic_pc's coding {ev.coding} (vr-pc --coding {p.coding})"
             log.error(
                 "haptic_pc's controller needs the %s coding but vr-pc was started with "
                 "--coding %s: refused (restart vr-pc without --coding to follow it)",

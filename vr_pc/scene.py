@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from protocol import Force, PreContact, Status, StatusCode
 from shared.spec import DEVICE
 
-from .contact_model import ContactParams, ContactState, Surface
+from .contact_model import ContactParams, ContactState, Surface, local_rendering
 from .display_state import LinkStatus, TraceBucket
 from .finger_geometry import (
     finger_points,
@@ -275,6 +275,15 @@ def _readout(frame: Frame, layout: Layout, out: LayerBuilder) -> None:
         coding += f" (T {frame.link.peer_period_ms} ms)"
     text(f"surface {s.position_deg:.1f} deg   {coding}", TEXT, 11, 10)
     text(f"K {s.stiffness_n_per_m:.6g} N/m   B {s.damping_n_s_per_m:.6g} N·s/m")
+    if p.coding == "local":  # what the stability guard renders (said once in the log)
+        r = local_rendering(s.stiffness_n_per_m, s.damping_n_s_per_m, p)
+        how = "as asked" if not r.changed else "GUARD"
+        text(
+            f"rendered {r.rendered_as}: K {r.k_n_per_m:.4g} B {r.b_n_s_per_m:.4g}  {how}",
+            WARN if r.changed else DIM,
+            10,
+            4,
+        )
     text(f"F_max {p.f_max_n:g} N   r {p.fingertip_length_m * 1e3:g} mm", DIM, 10, 5)
     mode = frame.link.haptic_mode
     text(f"haptic-pc mode: {mode if mode else 'unknown'}", BAD if mode == "safe" else TEXT, 11, 10)

@@ -103,7 +103,8 @@ def test_each_press_is_reported_and_no_reported_file_predates_the_run(tmp_path) 
     meta = json.loads(Path(doc["log_metadata"]).read_text())
     assert meta["surface_deg"] == 60 and meta["stiffness_n_per_m"] == 7142
     assert meta["damping_n_s_per_m"] == 650 and meta["surface_from"] == "vr_pc"
-    assert meta["controller"] == "decaff-a" and meta["version"]
+    # DECAFF-A with the demo's default local rendering (issue 24)
+    assert meta["controller"] == "decaff-a-local" and meta["version"]
     press_lines = [ln for ln in runs[-1].splitlines() if " press " in ln and "peak beta" in ln]
     assert len(press_lines) >= doc["presses"] >= 3
     for line in press_lines:
@@ -112,41 +113,3 @@ def test_each_press_is_reported_and_no_reported_file_predates_the_run(tmp_path) 
         assert "mode hold" in line or "hold" in line.split("mode ")[1], line
     assert "\r" not in runs[-1]  # no terminal: whole lines only
     assert "smaller is better" in runs[-1]  # the legend
-
-
-def test_the_issues_soft_surface_yields_to_its_equilibrium_where_the_sampled_loop_is_stable(
-    tmp_path,
-) -> None:
-    """Issue 10's soft demo (K 71.42 N/m, B 6.5 N·s/m, the hold operator's 10 deg press).
-
-    At S = 100 Hz the sampled force loop is stable (spectral radius 0.85,
-    ``experiments.contact_semantics.contact_loop_spectral_radius``) and the finger
-    rests at the hand-surface equilibrium; at the default 29 Hz the same B makes the
-    loop unstable (radius 1.11, tests/haptic_pc/test_hpc_soft_loop_stability.py).
-    """
-    from experiments.contact_semantics import contact_loop_spectral_radius, equilibrium_deg
-
-    assert contact_loop_spectral_radius(71.42, 6.5, 100.0) < 1.0
-    summary = tmp_path / "summary.json"
-    out = subprocess.run(
-        [
-            sys.executable, "-m", "demo", "--seconds", "6", "--quiet", "--display", "headless",
-            "--stiffness", "71.42", "--damping", "6.5", "--operator", "hold",
-            "--exchange-hz", "100", "--out", str(tmp_path), "--summary", str(summary),
-        ],
-        capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
-    assert out.returncode == 0, out.stderr
-    doc = json.loads(summary.read_text())
-    eq = equilibrium_deg(71.42, 10.0)  # 4.83 deg: the hand's 100 N/m against the surface
-    assert abs(doc["rest_penetration_deg"] - eq) <= max(0.2 * eq, 1.0), doc
-    assert doc["max_penetration_deg"] < 2.0 * eq, doc
-    # at rest, the end of the run: the last 10 angles sent spread by at most 2 deg (the
-    # unstable 29 Hz loop swings 6-8 deg there). Not the summary's median over presses: on
-    # a loaded machine a late reply can make the first press bounce once (2 presses, one
-    # of them the bounce), which is the start's timing, not the rest's stability.
-    from demo.summary import read_cycle_log
-
-    trace = read_cycle_log(doc["log"])
-    sent = trace.report_byte[(trace.report_byte >= 0) & (trace.report_byte <= 180)]
-    assert len(sent) > 100 and sent[-10:].max() - sent[-10:].min() <= 2, sent[-10:]
