@@ -15,6 +15,9 @@ returning ``title``, ``markdown``, ``figures`` and ``data``):
   scaling (``bench/sim_work_precision.py``; the last full run is reused);
 * ``stability`` — the traditional sampled wall's stability map against the
   passivity bound and the discrete-map oracle;
+* ``zwidth`` — the Z-width map: which soft surfaces traditional, DECAFF-A (the
+  source's law and the local rendering) and DECAFF-B render stably, measured
+  against the exact discrete model (``experiments/zwidth.py``);
 * ``finger_cost`` — what each finger costs: the exchange rate and each
   finger's accuracy in a rigid grasp against N fingers and the baud rate.
 * ``multidof`` — the RRR arm on a rigid 3-D wall and box: DECAFF-A,
@@ -47,6 +50,7 @@ SECTIONS: dict[str, str] = {
     "accuracy": "experiments.accuracy",
     "work_precision": "experiments.report_work_precision",
     "stability": "experiments.stability",
+    "zwidth": "experiments.zwidth",
     "finger_cost": "experiments.finger_cost",
     "multidof": "experiments.multidof_rrr",
 }

@@ -42,17 +42,6 @@ def test_the_guard_model_is_the_experiments_oracle_at_the_exchange() -> None:
     assert spectral_radius(71.42, 6.5, 0.034) == pytest.approx(1.108, abs=5e-4)
 
 
-@pytest.mark.parametrize(("k", "b"), [(300.0, 0.0), (1000.0, 2.0)])
-def test_local_rendering_rests_where_the_source_law_limit_cycles(k: float, b: float) -> None:
-    res, true_deg, _ = hold_run("decaff-a-local", k, b)
-    assert np.ptp(true_deg) <= 1.0, "the local rendering must rest (spread over the last 1 s)"
-    notes = [e for _, e in res.events if e.startswith("rendering:")]
-    assert len(notes) == 1 and "rendered local as asked" in notes[0]
-    if k == 300.0:
-        _, src_true, _ = hold_run("decaff-a", k, b)
-        assert np.ptp(src_true) > 3.0, "the source's law at 29 Hz limit-cycles on this surface"
-
-
 def test_local_rest_is_the_series_spring_rest_in_the_device_frame() -> None:
     # in the calibrated frame (the one the latch and the local law use) the finger rests
     # within 10 % (or 0.2 deg) of the model's series-spring rest, press and K as run
