@@ -16,6 +16,7 @@ short forms ``grasp``, ``slow``, ``tap``, ``hold``, ``edge``.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 from simulation.device import SimulatedDevice
@@ -86,6 +87,16 @@ def open_simulated(
         else make_operator(operator, **(operator_params or {}))
     )
     params = world_params or WorldParams(initial_deg=_start_deg(script))
+    subject = getattr(script, "subject", None)
+    if subject is not None and world_params is None:  # the subject's own hand
+        params = dataclasses.replace(
+            params,
+            finger=dataclasses.replace(
+                params.finger,
+                hand_stiffness_n_per_m=subject.hand_stiffness_n_per_m,
+                hand_damping_n_s_per_m=subject.hand_damping_n_s_per_m,
+            ),
+        )
     world = World(params, script.intent_m(params.finger.radius_m), **world_options)
     return SimulatedDevice(
         world,

@@ -82,8 +82,17 @@ class OperatorScript:
     def foot_switch(self, t_s: float) -> bool:
         return True
 
+    #: The subject whose hand this script's intent drives (None: the nominal hand).
+    #: The intent alone cannot carry a hand's stiffness and damping: whoever builds
+    #: the world applies it (``haptic_pc.simulated.open_simulated``, ``simulation.scene``).
+    subject: Subject | None = None
+
     def with_subject(self, subject: Subject) -> OperatorScript:
-        return _Scaled(self, subject.speed_scale, subject.reaction_s)
+        """This script at the subject's speed and reaction delay, carrying the subject (its
+        hand stiffness and damping go to the world that runs it: :attr:`subject`)."""
+        out = _Scaled(self, subject.speed_scale, subject.reaction_s)
+        out.subject = subject
+        return out
 
     def intent_m(self, radius_m: float):
         """The intent in fingertip metres, for :class:`simulation.world.World`."""
