@@ -82,7 +82,7 @@ FACTOR_LEVELS = {
     "B": ((6.5, 2.46), (650.0, 246.0)),
     "S": (11.0, 29.0),
 }
-TRIAL_VERSION = "chapter4-v4"
+TRIAL_VERSION = "chapter4-v5"
 
 
 def surface_levels(run: int) -> dict[str, float]:
@@ -362,11 +362,20 @@ def run_trial(
     def probe(d: SimulatedDevice) -> dict[str, float]:
         return {"true_deg": d.world.finger_deg, "force_n": d.world.finger_force_n()}
 
-    def peer(beta_byte: int, t_s: float) -> int | None:
+    local = rig.controller.coding == "local"
+
+    def peer(beta_byte: int, t_s: float) -> int | tuple[int, ...] | None:
         # the subject has reported: the trial ends (the display sends STOP)
         if op.report_s is not None and t_s > op.report_s + 0.05:
             return int(StatusCode.STOP)
-        return model.respond(beta_byte, t_s)
+        if not local:  # the source's study: betas answered, nothing announced
+            return model.respond(beta_byte, t_s)
+        # the local coding: the reply, then the surface class and its K and B when due
+        if not 0 <= beta_byte <= 180:
+            return None
+        st = model.update(beta_byte, t_s)
+        extra = () if st.announcement is None else (st.announcement, *st.impedance)
+        return (st.reply_byte, *extra)
 
     res = rig.run(seconds, peer=peer, probe=probe)
     t = res.t_s

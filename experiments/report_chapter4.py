@@ -25,6 +25,9 @@ from .sweep import sweep
 SEED = 4
 
 CONTROLLERS = ("decaff-a", "traditional")
+#: DECAFF-A with the local rendering (issue 24): the same trials as DECAFF-A's (subjects,
+#: surfaces, position-sense noise), reported beside the source-law column.
+LOCAL = "decaff-a-local"
 
 #: The source's headline figures (§4.3): mean error in perceived contact position and
 #: oscillation amplitude (deg), and the forced-choice shares (fig. 4.1 text).
@@ -59,6 +62,9 @@ def _controller_of(quantity: str) -> str:
 
 def run_study(n_subjects: int, sweep_options=None) -> StudyResult:
     scenes = study_scenes(n_subjects, seed=SEED, controllers=CONTROLLERS)
+    # the DECAFF-A trials again under the local rendering (the study's own scenes, so the
+    # source-law trials, their noise draws and their cache entries are untouched)
+    scenes += [{**sc, "controller": LOCAL} for sc in scenes if sc["controller"] == "decaff-a"]
     res = sweep(
         trial_point, scenes, version=TRIAL_VERSION, options=sweep_options, desc="chapter 4 trials"
     )
@@ -83,6 +89,10 @@ def build(out_dir: Path, *, quick: bool = False, sweep_options=None) -> dict:
     osc = {c: study.overall_mean(c, "oscillation_deg") for c in ctl}
     disp = {c: study.overall_mean(c, "display_error_deg") for c in ctl}
     shares_a = study.choice_shares("decaff-a")
+    local = {  # nan when the study has no local trials
+        m: study.overall_mean(LOCAL, m) for m in ("error_deg", "oscillation_deg")
+    }
+    data["decaff_a_local"] = local
     data.update(
         error_deg=err, oscillation_deg=osc, display_error_deg=disp, choice_decaff_a=shares_a
     )
@@ -152,14 +162,22 @@ def build(out_dir: Path, *, quick: bool = False, sweep_options=None) -> dict:
         "",
         "### Headline numbers beside the source's",
         "",
-        "| measure | source: traditional | source: DECAFF | ours: traditional | ours: DECAFF-A |",
-        "|---|---|---|---|---|",
+        "The DECAFF-A column is the source's law: the display renders the soft surfaces "
+        "(force code once an exchange, `--rendering display`), as in every figure of this "
+        "section. The last column runs the same trials (subjects, surfaces, noise) with the "
+        "local rendering (`decaff-a-local`: the device renders F = K x + B x′ at its 1 kHz "
+        "loop from the K and B the display announces; docs/local_rendering.md).",
+        "",
+        "| measure | source: traditional | source: DECAFF | ours: traditional | ours: DECAFF-A "
+        "(source law) | ours: DECAFF-A local |",
+        "|---|---|---|---|---|---|",
         f"| mean error in perceived contact position (deg) | 7.26 | 4.51 | "
-        f"{_fmt(err['traditional'])} | {_fmt(err['decaff-a'])} |",
+        f"{_fmt(err['traditional'])} | {_fmt(err['decaff-a'])} | {_fmt(local['error_deg'])} |",
         f"| of which the display alone (felt edge vs surface, deg) | | | "
-        f"{_fmt(disp['traditional'])} | {_fmt(disp['decaff-a'])} |",
+        f"{_fmt(disp['traditional'])} | {_fmt(disp['decaff-a'])} | |",
         f"| mean oscillation amplitude, last 10 positions (deg) | 8.34 | 1.85 | "
-        f"{_fmt(osc['traditional'])} | {_fmt(osc['decaff-a'])} |",
+        f"{_fmt(osc['traditional'])} | {_fmt(osc['decaff-a'])} | "
+        f"{_fmt(local['oscillation_deg'])} |",
         "",
         f"![ours beside the source's headline numbers]({HEADLINE_FIG})",
         "",
