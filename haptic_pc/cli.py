@@ -410,6 +410,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
 
     def body(args: argparse.Namespace, log: logging.Logger, signals: app.StopSignals) -> int:
+        if args.rendering == "local" and (args.mechanism is not None or args.fingers != 1):
+            log.error(  # the K and B announcements travel with one finger's class only
+                "--rendering local renders one finger: not with --fingers > 1 or --mechanism"
+            )
+            return app.ExitCode.CONFIG
         if args.mechanism is not None or args.joint_fault is not None or args.brake:
             from .mechanism_cli import run_mechanism
 

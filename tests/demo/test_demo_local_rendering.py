@@ -76,12 +76,21 @@ def test_hold_follows_the_runs_surface() -> None:
     assert operator_press_deg("hold", {"depth_deg": 5.0}, 50.0) == 5.0
 
 
-@pytest.mark.parametrize("controller", ["decaff-b", "traditional"])
-def test_local_rendering_is_decaff_as_only(controller: str) -> None:
+@pytest.mark.parametrize(
+    ("extra", "says"),
+    [
+        (["--controller", "decaff-b"], "--rendering local is DECAFF-A's"),
+        (["--controller", "traditional"], "--rendering local is DECAFF-A's"),
+        (["--fingers", "3"], "renders one finger"),
+        (["--rendering", "nan"], "invalid choice"),
+        (["--rendering", ""], "invalid choice"),
+    ],
+)
+def test_local_rendering_is_one_decaff_a_finger_only(extra: list[str], says: str) -> None:
     out = subprocess.run(
-        [str(BIN / "haptic-pc"), "--port", "/nonexistent/tty", "--controller", controller,
-         "--rendering", "local", "--seconds", "1"],
+        [str(BIN / "haptic-pc"), "--port", "/nonexistent/tty", "--rendering", "local",
+         "--seconds", "1", *extra],
         capture_output=True, text=True, timeout=60,
     )  # fmt: skip
-    assert out.returncode == 2 and "--rendering local is DECAFF-A's" in out.stderr
+    assert out.returncode == 2 and says in out.stderr, out.stderr
     assert len(out.stderr.strip().splitlines()) == 1, out.stderr
