@@ -275,3 +275,15 @@ def test_screenshot_schedule_every_n_seconds_and_on_request():
     assert key_only.due(0.1, True)
     key_only.mark_saved(0.1)
     assert not key_only.due(0.2, True)
+
+
+def test_readout_says_what_the_local_rendering_renders() -> None:
+    # issue 24: under the local coding the HUD names the guard's rendering under K and B
+    texts = _texts(sc.build_frame(_frame(40, surface=Surface(60, 300, 0), coding="local")))
+    assert "surface 60.0 deg   LOCAL" in texts
+    assert any(t.startswith("rendered local: K 302 B 0") and "as asked" in t for t in texts)
+    guarded = _texts(sc.build_frame(_frame(40, surface=Surface(60, 1000, 50), coding="local")))
+    assert any(t.startswith("rendered local: K 1000 B 20.") and "GUARD" in t for t in guarded)
+    stop = _texts(sc.build_frame(_frame(40, surface=Surface(60, 20000, 5), coding="local")))
+    assert any(t.startswith("rendered stop") for t in stop)
+    assert not any(t.startswith("rendered") for t in _texts(sc.build_frame(_frame(40))))
