@@ -18,8 +18,6 @@ import pytest
 from demo.__main__ import operator_params
 from demo.rendering import operator_press_deg, rendering_summary
 
-BIN = Path(sys.executable).parent
-
 
 @pytest.mark.integration
 def test_a_soft_surface_rests_under_the_local_rendering_at_29_hz(tmp_path) -> None:
@@ -86,11 +84,14 @@ def test_hold_follows_the_runs_surface() -> None:
         (["--rendering", ""], "invalid choice"),
     ],
 )
-def test_local_rendering_is_one_decaff_a_finger_only(extra: list[str], says: str) -> None:
-    out = subprocess.run(
-        [str(BIN / "haptic-pc"), "--port", "/nonexistent/tty", "--rendering", "local",
-         "--seconds", "1", *extra],
-        capture_output=True, text=True, timeout=60,
-    )  # fmt: skip
-    assert out.returncode == 2 and says in out.stderr, out.stderr
-    assert len(out.stderr.strip().splitlines()) == 1, out.stderr
+def test_local_rendering_is_one_decaff_a_finger_only(extra: list[str], says: str, capsys) -> None:
+    from haptic_pc.cli import main
+
+    argv = ["--port", "/nonexistent/tty", "--rendering", "local", "--seconds", "1", *extra]
+    try:
+        rc = main(argv)
+    except SystemExit as exc:  # argparse's own refusal
+        rc = exc.code
+    err = capsys.readouterr().err
+    assert rc == 2 and says in err, err
+    assert len(err.strip().splitlines()) == 1, err
