@@ -574,6 +574,8 @@ class DecaffLocal(DecaffA):
             return 0.0
         v = self.fingertip_length_m * math.radians(beta_dot_deg_s)
         f = r.k_n_per_m * x + r.b_n_s_per_m * v
+        if not math.isfinite(f):  # a non-finite rate: no force (the core's checks see why)
+            return 0.0
         return min(max(f / self.f_max_n, 0.0), 1.0)
 
     def check_bound_percent(self) -> float:

@@ -8,6 +8,8 @@ surface above what the local loop holds is the drum's stop, said once.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -91,3 +93,19 @@ def test_the_display_announces_the_rendered_surface_after_the_class() -> None:
     # the source's codings are untouched: no impedance bytes
     plain = ContactModel(Surface(SURFACE_DEG, 300.0, 0.0))
     assert plain.update(20, 0.0).impedance == b"" and plain.rendering is None
+
+
+def test_the_local_law_never_hands_a_non_finite_duty_on() -> None:
+    from haptic_pc.controllers import DecaffLocal, ExchangeContext, FingerState
+    from protocol import Force, PreContact
+
+    c = DecaffLocal()
+    c.on_surface_class(False)
+    c.on_impedance(300.0, 5.0)
+    c.on_command(PreContact(10), ExchangeContext(50.0, 50.0, 0.0, 0.034, (50.0,)))
+    c.on_command(Force(5), ExchangeContext(61.0, 61.0, 0.0, 0.034, (60.0, 61.0)))
+    for rate in (float("nan"), float("inf"), -float("inf"), 1e300):
+        out = c.output(FingerState(1.0, 62.0, rate, 62.0))
+        assert math.isfinite(out.duty) and 0.0 <= out.duty <= 1.0, (rate, out)
+    out = c.output(FingerState(1.0, 62.0, 0.0, 62.0))  # 2 deg in: K x of 300 N/m
+    assert out.duty == pytest.approx(300.0 * 0.08 * math.radians(2.0) / 10.0, rel=1e-9)
