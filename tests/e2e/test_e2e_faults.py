@@ -235,10 +235,11 @@ def test_invalid_report_bytes_are_counted_and_get_no_reply(socat_pair, spawn, e2
     stats = tmp_path / "vr.json"
     vr = _start_vr(spawn, e2e, a, stats)
     invalid = [x for x in range(256) if isinstance(protocol.decode_report(x), protocol.Invalid)]
-    # 181 betas; 49 report-direction status codes: 11 for one finger, for several
-    # the 4 finger-count offers and the 10 frame codes (8 starts, announce, end), the
-    # 20 exchange-period codes (12 first codes, 8 second codes) and the 4 mechanism offers
-    assert len(invalid) == 256 - 181 - 49
+    # 181 betas; 50 report-direction status codes: 12 for one finger (issue 24 added the
+    # local coding's announcement), for several the 4 finger-count offers and the 10
+    # frame codes (8 starts, announce, end), the 20 exchange-period codes (12 first
+    # codes, 8 second codes) and the 4 mechanism offers
+    assert len(invalid) == 256 - 181 - 50
     link = open_link(b)
     try:
         _handshake(link)
@@ -287,8 +288,12 @@ def test_invalid_report_bytes_are_counted_and_get_no_reply(socat_pair, spawn, e2
     # one reply per beta, one HELLO_ACK per HELLO and one CODING_ACCEPTED per coding
     # announcement right after a HELLO; nothing for the invalid bytes; surface-class
     # announcements are not replies: one after each STOP or HELLO (the model starts
-    # afresh), else at most one a second
-    announced = sum(1 for x in replies if x in protocol.ANNOUNCEMENTS)
+    # afresh), else at most one a second (under the local coding, which a random HELLO +
+    # CODING_LOCAL pair switches on, each carries the surface's K and B after the class:
+    # those bytes belong to the announcement, issue 24)
+    classes = (StatusCode.SURFACE_RIGID, StatusCode.SURFACE_SOFT)
+    announced = sum(1 for x in replies if x in classes)
+    assert replies.count(StatusCode.STIFFNESS) <= announced  # K and B only with a class
     assert announced <= stream.count(StatusCode.STOP) + hellos + math.ceil(elapsed_s) + 1
     replies = bytes(x for x in replies if x not in protocol.ANNOUNCEMENTS)
     assert len(replies) == kinds["FingerAngle"] + hellos + answered
