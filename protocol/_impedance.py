@@ -22,7 +22,7 @@ B        0.01 N·s/m     0.01 .. 1288 N·s/m
 Both sides use the *coded* value (:func:`impedance_value` of the level), so
 they agree exactly on what is rendered. A value above the grid is carried as
 the top level (the stability guard then renders it as a stop); one below half
-a step above 0 as 0. Eight bytes for a surface (4.2 ms at 9600 baud), sent
+a step above 0 as 0. Eight bytes for a surface (8.3 ms at 9600 baud), sent
 only with a class announcement: when the surface changes and once a second.
 """
 
