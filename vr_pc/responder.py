@@ -376,7 +376,9 @@ class Responder:
         p = self.model.params
         if not ev.accepted:
             self.coding_locked_to = None
-            self.link_error = f"refused haptic_pc's coding {ev.coding} (vr-pc --coding {p.coding})"
+            self.link_error = (
+                f"refused haptic_pc's coding {ev.coding} (vr-pc --coding {p.coding})"
+            )
             log.error(
                 "haptic_pc's controller needs the %s coding but vr-pc was started with "
                 "--coding %s: refused (restart vr-pc without --coding to follow it)",
