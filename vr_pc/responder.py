@@ -100,6 +100,10 @@ class LatencySummary:
         }
 
 
+#: Betas before the display law's verdict: the exchange rate is measured by then.
+_JUDGE_AFTER_BETAS = 30
+
+
 class Responder:
     """Answers betas on ``endpoint`` with ``model`` on its own thread.
 
@@ -177,8 +181,10 @@ class Responder:
         self.peer_force_only = False
         #: The exchange period haptic_pc announced, ms (None: none announced).
         self.peer_period_ms: int | None = None
-        #: The local coding's rendering (``shared.render_guard.Rendering``), or None.
+        #: The local coding's rendering (``shared.render_guard.Rendering``), or, under the
+        #: source's codings, the display law's limit cycle once said; None otherwise.
         self.rendering = None
+        self._judged: tuple | None = None
         #: Why the link failed (LinkLost message), or None.
         self.lost: str | None = None
         #: Set when the thread has ended (stop, link lost, or an error).
@@ -195,6 +201,9 @@ class Responder:
     def start(self) -> Responder:
         if self._thread is not None:
             raise RuntimeError("responder already started")
+        # the stability guard's numerics (scipy) loaded and the surface's local rendering
+        # computed beside the responder, so a local coding's first reply does not wait
+        threading.Thread(target=self._warm_guard, name="vr_pc-guard", daemon=True).start()
         self._thread = threading.Thread(target=self._run, name="vr_pc-responder", daemon=True)
         self._thread.start()
         self._started.wait(2.0)
@@ -267,6 +276,8 @@ class Responder:
                 if state.impedance:  # the local coding's K and B, after the class
                     self.endpoint.write(state.impedance)
                     self._note_rendering()
+                elif self.betas >= _JUDGE_AFTER_BETAS:
+                    self._judge_display_law(t_arrival)
                 if state.notice:
                     log.warning("%s", state.notice)
                 answered += 1
@@ -371,6 +382,51 @@ class Responder:
         if r is not None and r != self.rendering:
             self.rendering = r
             (log.warning if r.changed else log.info)("rendering: %s", r.line())
+
+    def _warm_guard(self) -> None:
+        from .contact_model import local_rendering
+
+        s, p = self.model.surface, dataclasses.replace(self.model.params, coding="local")
+        local_rendering(s.stiffness_n_per_m, s.damping_n_s_per_m, p)
+
+    def _judge_display_law(self, now_s: float) -> None:
+        """The source's codings: the display's own law renders a soft surface once an
+        exchange. Once per surface, at the measured exchange rate, the exact model's verdict
+        (:func:`shared.render_guard.worst_radius`); a loop that limit-cycles is said once in
+        the log and STATS (rendered as asked: the source's coding is not replaced)."""
+        m = self.model
+        s = m.surface
+        key = (s.stiffness_n_per_m, s.damping_n_s_per_m, m.params.coding)
+        if key == self._judged or m.params.coding == "local":
+            return
+        hz = self.exchange_hz(now_s)
+        if not hz > 0.0:
+            return
+        self._judged = key
+        if m.rigid:
+            return
+        period = max(1, round(1000.0 / hz)) / 1000.0  # whole ms, as haptic_pc's own period
+        # the model's numerics (scipy) run beside the responder: no reply waits for them
+        threading.Thread(
+            target=self._say_display_law,
+            args=(s.stiffness_n_per_m, s.damping_n_s_per_m, period),
+            name="vr_pc-display-law",
+            daemon=True,
+        ).start()
+
+    def _say_display_law(self, k: float, b: float, period: float) -> None:
+        from shared.render_guard import RHO_MARGIN, Rendering, worst_radius
+
+        rho = worst_radius(k, b, period)
+        if rho < 1.0 - RHO_MARGIN:
+            return
+        why = (
+            f"the display's law at the measured {1.0 / period:.3g} Hz limit-cycles on it "
+            f"(model rho {rho:.3f}); rendered as asked (the source's coding is not replaced): "
+            "haptic-pc --rendering local renders it at the device's loop"
+        )
+        self.rendering = Rendering(k, b, k, b, "display", rho, rho, why)
+        log.warning("rendering: %s", self.rendering.line())
 
     def _on_coding(self, ev: CodingAnnounced) -> None:
         p = self.model.params

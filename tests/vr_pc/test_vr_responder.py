@@ -257,3 +257,44 @@ def test_surface_class_is_announced_after_the_reply_never_instead_of_it():
     link.send(42)
     assert responder.service(0.5) == 1
     assert link.receive(0.1) == bytes([18, int(StatusCode.SURFACE_SOFT)])
+
+
+def test_the_display_laws_limit_cycle_is_said_once(caplog):
+    """Issue 24: under the source's codings vr_pc renders a soft surface at the exchange;
+    at the measured rate the exact model's verdict is said once in the log (and STATS)."""
+    responder, link, now = _clocked_pair()
+    responder._clock = lambda: now[0]  # arrivals on the same fake clock
+    responder.model.surface = Surface(60, 300, 0)
+    link.send(int(StatusCode.HELLO))
+    responder.service(0.5)
+    with caplog.at_level("INFO", logger="vr_pc.responder"):
+        for i in range(60):  # 29.4 Hz, in front of the surface
+            now[0] += 0.034
+            link.send(30 + i % 3)
+            responder.service(0.5)
+            link.receive(0.01)
+        _join_display_law()  # the verdict is computed beside the responder thread
+    said = [r.message for r in caplog.records if "rendering:" in r.message]
+    assert len(said) == 1 and "limit-cycles" in said[0] and "29.4 Hz" in said[0], said
+    assert responder.rendering.rendered_as == "display" and responder.rendering.rho > 1.0
+    # a surface the display's law renders stably is not flagged
+    quiet, link2, now2 = _clocked_pair()
+    quiet._clock = lambda: now2[0]
+    quiet.model.surface = Surface(60, 30, 0)
+    link2.send(int(StatusCode.HELLO))
+    quiet.service(0.5)
+    for i in range(60):
+        now2[0] += 0.034
+        link2.send(30 + i % 3)
+        quiet.service(0.5)
+        link2.receive(0.01)
+    _join_display_law()
+    assert quiet.rendering is None
+
+
+def _join_display_law() -> None:
+    import threading
+
+    for t in threading.enumerate():
+        if t.name == "vr_pc-display-law":
+            t.join(10.0)
