@@ -56,6 +56,9 @@ def rendering_summary(
         r = dict(haptic_stats.get("rendering") or vr_stats.get("rendering") or {})
         if not r:
             r = {"rendered_as": "unknown", "reason": "neither program reported a rendering"}
+        vr_reason = (vr_stats.get("rendering") or {}).get("reason", "")
+        if vr_reason and not r.get("reason"):  # vr-pc's guard chose what it announced
+            r["reason"] = f"vr-pc: {vr_reason}"
         # what the wire carried (the announcement's grid, within 1.2 %) and what was asked
         r["announced_k_n_per_m"] = r.pop("requested_k_n_per_m", math.nan)
         r["announced_b_n_s_per_m"] = r.pop("requested_b_n_s_per_m", math.nan)

@@ -42,7 +42,7 @@ import numpy as np
 
 __all__ = ["build", "grid", "zwidth_point"]
 
-VERSION = "1"
+VERSION = "2"
 CONTROLLERS = ("traditional", "decaff-a", "decaff-a-local", "decaff-b")
 STIFFNESS = (10.0, 30.0, 100.0, 300.0, 1000.0, 3000.0, 7142.0, 20000.0)
 DAMPING = (0.0, 0.5, 5.0, 50.0, 650.0)
@@ -96,7 +96,10 @@ def zwidth_point(scene: dict[str, Any]) -> dict[str, Any]:
             if rendered_as == "stop"
             else spectral_radius(k_r, b_r, DEVICE.control_period_s, DEVICE.velocity_window, hand)
         )
-        reason = r.reason
+        # the display's guard chose what it announced (and says why); the device's guard
+        # then renders it as announced, or says why not
+        shown = getattr(rig.model, "rendering", None)
+        reason = r.reason or (shown.reason if shown is not None else "")
     else:
         rigid = ctl != "traditional" and surface_is_rigid(k)
         rendered_as, k_r, b_r = ("stop" if rigid else "display"), k, b

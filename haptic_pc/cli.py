@@ -613,6 +613,12 @@ def _run(args: argparse.Namespace, log: logging.Logger, signals: app.StopSignals
         return app.ExitCode.CONFIG
     try:
         controller = build_controller(args)
+        if getattr(controller, "coding", None) == "local":
+            # the stability guard's numerics (scipy, the plant's matrix exponentials) loaded
+            # before the 1 kHz loop starts: in the loop a new surface then costs ~1-3 ms once
+            from shared.render_guard import guard
+
+            guard(0.0, 0.0, controller.control_period_s, velocity_window=controller.velocity_window)
         every = (
             args.exchange_every
             if args.exchange_every is not None

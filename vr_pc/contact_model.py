@@ -322,13 +322,27 @@ def local_rendering(stiffness_n_per_m: float, damping_n_s_per_m: float, params: 
         protocol.impedance_level(stiffness_n_per_m, "stiffness"), "stiffness"
     )
     b = protocol.impedance_value(protocol.impedance_level(damping_n_s_per_m, "damping"), "damping")
-    return guard(
+    r = guard(
         k,
         b,
         DEVICE.control_period_s,
         velocity_window=DEVICE.velocity_window,
         rigid=surface_is_rigid(stiffness_n_per_m, params),
     )
+    if r.rendered_as == "local" and r.changed:
+        # what the guard chose, on the announcement's grid rounded down (toward the stable
+        # side), so haptic_pc's own guard finds the announced surface stable as it is
+        k_c, b_c = _coded_down(r.k_n_per_m, "stiffness"), _coded_down(r.b_n_s_per_m, "damping")
+        r = dataclasses.replace(r, k_n_per_m=k_c, b_n_s_per_m=b_c)
+    return r
+
+
+def _coded_down(value: float, quantity: str) -> float:
+    """The largest value the impedance announcement carries that is not above ``value``."""
+    n = protocol.impedance_level(value, quantity)
+    while n > 0 and protocol.impedance_value(n, quantity) > value:
+        n -= 1
+    return protocol.impedance_value(n, quantity)
 
 
 def velocity_step_m_per_s(

@@ -66,9 +66,15 @@ def test_a_surface_above_the_local_loop_is_the_drums_stop_said_once() -> None:
     r = guard(1000.0, 50.0, 1e-3, velocity_window=10)
     assert r.rendered_as == "local" and r.b_n_s_per_m < 50.0 and r.rho < 1.0
     assert spectral_radius(1000.0, r.b_n_s_per_m, 1e-3, 10) < 1.0
+    # the display's guard chooses the surface it announces (on the grid, rounded toward the
+    # stable side) and says why; haptic_pc's guard then finds it stable as announced
+    display = ContactModel(Surface(SURFACE_DEG, 1000.0, 50.0), ContactParams(coding="local"))
+    said = display.rendering
+    assert "largest stable B" in said.reason and said.b_n_s_per_m <= r.b_n_s_per_m
     res, true_deg, _ = hold_run("decaff-a-local", 1000.0, 50.0)
     notes = [e for _, e in res.events if e.startswith("rendering:")]
-    assert len(notes) == 1 and "largest stable B" in notes[0]
+    assert len(notes) == 1 and "as asked" in notes[0], notes
+    assert f"B {said.b_n_s_per_m:g} N·s/m" in notes[0], notes
     assert np.ptp(true_deg) <= 1.0
 
 
