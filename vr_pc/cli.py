@@ -806,6 +806,7 @@ def _stats(responder: Responder, run_info: dict) -> dict:
         "silences": stats.silences,
         "peer_stopped": responder.peer_stopped,
         "reply_latency": lat.as_dict(),
+        **({"rendering": r.as_dict()} if (r := responder.rendering) is not None else {}),
     }
 
 

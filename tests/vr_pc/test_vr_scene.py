@@ -286,3 +286,15 @@ def test_the_hud_tells_a_finger_held_in_a_safe_device_to_withdraw(beta, mode, to
     texts = _texts(sc.build_frame(_frame(beta, link=link)))
     line = next(t for t in texts if t.startswith("haptic-pc mode:"))
     assert line.endswith("withdraw the finger to re-arm") is told, line
+
+
+def test_readout_says_what_the_local_rendering_renders() -> None:
+    # issue 24: under the local coding the HUD names the guard's rendering under K and B
+    texts = _texts(sc.build_frame(_frame(40, surface=Surface(60, 300, 0), coding="local")))
+    assert "surface 60.0 deg   LOCAL" in texts
+    assert any(t.startswith("rendered local: K 302 B 0") and "as asked" in t for t in texts)
+    guarded = _texts(sc.build_frame(_frame(40, surface=Surface(60, 1000, 50), coding="local")))
+    assert any(t.startswith("rendered local: K 1000 B 20.") and "GUARD" in t for t in guarded)
+    stop = _texts(sc.build_frame(_frame(40, surface=Surface(60, 20000, 5), coding="local")))
+    assert any(t.startswith("rendered stop") for t in stop)
+    assert not any(t.startswith("rendered") for t in _texts(sc.build_frame(_frame(40))))
