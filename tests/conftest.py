@@ -23,6 +23,7 @@ from shared.blas import pin_blas_threads
 pin_blas_threads()
 
 import ctypes
+import functools
 import signal
 import subprocess
 import sys
@@ -54,20 +55,29 @@ def pytest_addoption(parser: pytest.Parser) -> None:
     )
 
 
-#: what makes a test real-time: real child programs (these fixtures) or the
-#: folders whose tests run the programs as a user does (the demo, the e2e runs,
-#: the board, the wheel). ``./run test`` runs them alone, one at a time, after
-#: the pure tests have run in parallel: a 1 kHz loop under test keeps the cores
-#: it has always had.
+#: what makes a test real-time: real child programs (these fixtures), the
+#: folders whose tests all run the programs (the e2e runs, the wheel), or a
+#: module of the demo's or the board's that starts them itself (subprocess).
+#: ``./run test`` runs them after the pure tests, so a 1 kHz loop under test
+#: never shares the cores with a CPU-bound simulation.
 REALTIME_FIXTURES = frozenset({"spawn", "socat_pair"})
-REALTIME_FOLDERS = frozenset({"demo", "e2e", "firmata", "install"})
+REALTIME_FOLDERS = frozenset({"e2e", "install"})
+PROGRAM_FOLDERS = frozenset({"demo", "firmata"})
+
+
+@functools.cache
+def _starts_programs(module: Path) -> bool:
+    return "subprocess" in module.read_text()
 
 
 def is_realtime(item: pytest.Item) -> bool:
-    parts = Path(str(item.fspath)).resolve().relative_to(REPO / "tests").parts
+    module = Path(str(item.fspath)).resolve()
+    parts = module.relative_to(REPO / "tests").parts
+    folder = parts[0] if len(parts) > 1 else ""
     return (
         bool(REALTIME_FIXTURES & set(getattr(item, "fixturenames", ())))
-        or (len(parts) > 1 and parts[0] in REALTIME_FOLDERS)
+        or folder in REALTIME_FOLDERS
+        or (folder in PROGRAM_FOLDERS and _starts_programs(module))
         or item.get_closest_marker("integration") is not None
     )
 
