@@ -396,6 +396,8 @@ class Responder:
         (:func:`shared.render_guard.worst_radius`); a loop that limit-cycles is said once in
         the log and STATS (rendered as asked: the source's coding is not replaced)."""
         m = self.model
+        if not isinstance(m, ContactModel):  # another display's model (robot-pc's robot)
+            return
         s = m.surface
         key = (s.stiffness_n_per_m, s.damping_n_s_per_m, m.params.coding)
         if key == self._judged or m.params.coding == "local":
