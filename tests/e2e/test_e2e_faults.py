@@ -102,7 +102,9 @@ def test_vr_restarted_on_the_same_pty_handshakes_and_exchanges_resume(
     stats2 = tmp_path / "vr2.json"
     vr = _start_vr(spawn, e2e, a, None, "vr1")
     taps = ("--operator", "tap", "--operator-param", "taps=20")  # contact twice a second
-    hp = spawn(e2e.haptic_args(b, log, 5.0, *taps), name="haptic")
+    # 8 s: the kill, the watchdog, the probe's handshake and a new vr-pc's start take
+    # 2-4 s beside another test's programs, and the re-armed device needs taps after it
+    hp = spawn(e2e.haptic_args(b, log, 8.0, *taps), name="haptic")
     hp.wait_for_line("READY", 30)
     e2e.wait_for_row(log, _holding, 20, "contact")
     vr.signal(signal.SIGKILL)
