@@ -540,10 +540,10 @@ class _Connection:
     def _silence_ended(self, now_s: float, silent_s: float, out: list) -> None:
         self._silent_flagged = False
         self.stats.silences += 1
-        self._after_silence(now_s)
+        self._after_silence(now_s, out)
         out.append(PeerBack(silent_s))
 
-    def _after_silence(self, now_s: float) -> None:
+    def _after_silence(self, now_s: float, out: list) -> None:
         pass
 
     def _stop(self, out: list) -> None:
@@ -771,8 +771,17 @@ class HapticConnection(_Connection):
         """Make every report sent before ``now_s`` stale (their replies will be discarded)."""
         self._fresh_after_s = now_s
 
-    def _after_silence(self, now_s: float) -> None:
+    def _after_silence(self, now_s: float, out: list) -> None:
         self._fresh_after_s = now_s
+        # a HELLO before the silence was not the display that speaks now (a restarted
+        # vr_pc is silent while it starts): that HELLO's window ends here, counted as a
+        # stray, and the next HELLO opens the new display's own window. Without this a
+        # new vr_pc's CODING_ACCEPTED could land just past the old HELLO's window: no
+        # session, the reports of the gap never dropped, every reply paired stale.
+        if self._restart_hello_s is not None:
+            self._restart_hello_s = None
+            self.stats.stray_hellos += 1
+            out.append(StrayHello(self.stats.stray_hellos))
 
     def _strips_invalid(self) -> bool:
         # one finger agreed for good (no frame assembler will ever look at a byte) and

@@ -338,6 +338,35 @@ def test_protocol_is_still_pure() -> None:
     assert out.stdout.strip() == "[]"
 
 
+def test_a_display_restarted_after_a_lone_hello_gets_its_own_window() -> None:
+    """A lone HELLO (a probe, noise), the link silent, then a restarted vr_pc whose
+    CODING_ACCEPTED lands more than the coding window after that first HELLO: the
+    silence ended the old HELLO's window (a stray), so the new display's HELLO opens its
+    own, its answer makes the new session and the gap's reports are dropped. Before,
+    the first HELLO's window closed under the new display: no session, the gap's
+    reports stayed outstanding and every later reply paired with one of them, stale."""
+    h = haptic_with_reports(0)
+    h.receive_data(bytes([int(StatusCode.CODING_ACCEPTED)]), 0.0)
+    h.receive_data(bytes([HELLO]), 0.10)  # the probe; it closes without a coding answer
+    h.data_to_send()
+    t = 0.10
+    while t < 0.9:  # the gap: reports nobody answers
+        t += 0.034
+        h.send(FingerAngle(40), t)
+        assert not any(isinstance(e, PeerHello) for e in h.check(t))
+    d = DisplayConnection()  # the new vr_pc: a beta without a session, so it says HELLO
+    d.receive_data(h.send(FingerAngle(40), 0.94), 0.94)
+    # the probe's HELLO counted as a stray when the silence ended its window
+    assert h.receive_data(d.data_to_send(), 0.95) == [StrayHello(1), PeerBack(0.85)]
+    d.receive_data(h.data_to_send(), 0.96)
+    assert h.check(1.15) == []  # past the probe's window, inside the new display's
+    assert h.receive_data(d.data_to_send(), 1.2) == [PeerHello()]
+    assert not h.outstanding and h.stats.unanswered_dropped > 20
+    d.receive_data(h.send(FingerAngle(41), 1.23), 1.23)
+    d.data_to_send()
+    assert h.receive_data(d.send(PreContact(9)), 1.24) == [Reply(PreContact(9), 41, 1.23)]
+
+
 def test_a_restarted_display_asks_for_a_session_and_old_reports_are_forgotten() -> None:
     """vr_pc restarted while haptic_pc runs: the reports it never saw get no reply."""
     h = haptic_with_reports(0)
