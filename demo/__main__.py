@@ -55,7 +55,7 @@ from pathlib import Path
 from demo.checks import DEMO_RANGES, check_demo_args, range_type
 from demo.hand import finger_surfaces, finger_view, hand_operator_args, hand_summary
 from demo.mechanism import MechanismRunMixin, default_scene, format_mechanism_table
-from demo.processes import spawn_logged, wait_line
+from demo.processes import spawn_logged, stop_all, wait_line
 from demo.readout import (
     CLEAR_LINE,
     LogFollower,
@@ -631,17 +631,7 @@ class Run(MechanismRunMixin):
         return None
 
     def cleanup(self) -> None:
-        for proc in reversed(self.procs):
-            if proc.poll() is None:
-                try:
-                    os.killpg(proc.pid, signal.SIGTERM)
-                    proc.wait(10)
-                except (ProcessLookupError, subprocess.TimeoutExpired):
-                    try:
-                        os.killpg(proc.pid, signal.SIGKILL)
-                    except ProcessLookupError:
-                        pass
-                    proc.wait()
+        stop_all(self.procs, 10.0)
         shutil.rmtree(self.tmp, ignore_errors=True)
 
 

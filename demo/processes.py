@@ -3,11 +3,13 @@ the run folder, and waited for by the line it prints when it is ready."""
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import time
 from pathlib import Path
 
-__all__ = ["spawn_logged", "wait_line"]
+__all__ = ["spawn_logged", "stop_all", "wait_line"]
 
 
 def spawn_logged(
@@ -37,3 +39,20 @@ def wait_line(
         if not line and proc.poll() is not None:
             break
     raise error(f"{what} did not start (see its log in the output folder)")
+
+
+def stop_all(procs: list[subprocess.Popen], wait_s: float = 10.0) -> None:
+    """Stop every child still running, newest first: SIGTERM to its session, then
+    SIGKILL if it has not ended within ``wait_s``."""
+    for proc in reversed(procs):
+        if proc.poll() is not None:
+            continue
+        try:
+            os.killpg(proc.pid, signal.SIGTERM)
+            proc.wait(wait_s)
+        except (ProcessLookupError, subprocess.TimeoutExpired):
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            proc.wait()

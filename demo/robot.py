@@ -27,7 +27,6 @@ import argparse
 import csv
 import json
 import math
-import os
 import signal
 import socket
 import subprocess
@@ -38,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from demo.processes import spawn_logged, wait_line
+from demo.processes import spawn_logged, stop_all, wait_line
 
 __all__ = ["ROBOT_CONTROLLERS", "add_robot_arguments", "check_robot_args", "run_robot"]
 
@@ -294,16 +293,7 @@ class RobotRun:
         return str(self.plot)
 
     def cleanup(self) -> None:
-        for proc in reversed(self.procs):
-            if proc.poll() is None:
-                try:
-                    os.killpg(proc.pid, signal.SIGTERM)
-                    proc.wait(5)
-                except (ProcessLookupError, subprocess.TimeoutExpired):
-                    try:
-                        os.killpg(proc.pid, signal.SIGKILL)
-                    except ProcessLookupError:
-                        pass
+        stop_all(self.procs, 5.0)
 
 
 def _read_json(path: Path) -> dict:
