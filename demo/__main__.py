@@ -72,7 +72,7 @@ from demo.rendering import (
     uses_local_rendering,
 )
 from demo.robot import add_robot_arguments
-from demo.summary import find_presses, read_cycle_log, summarize_presses
+from demo.summary import find_presses, read_cycle_log, summarize_presses, write_summary
 from haptic_pc.controllers import CONTROLLER_NAMES
 from haptic_pc.run_metadata import metadata_path, update_run_metadata
 from shared.ranges import OneLineParser
@@ -893,11 +893,7 @@ def main(argv: list[str] | None = None) -> int:
     shots = [s["screenshot"] for s in summaries if s.get("screenshot")]
     if shots:
         print("vr_pc snapshots: " + ", ".join(shots))
-    doc = summaries[0] if len(summaries) == 1 else {"runs": summaries}
-    path = args.summary or args.run_dir / "summary.json"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(doc, indent=2) + "\n")
-    print(f"summary: {path}")
+    write_summary(summaries, args.summary, args.run_dir)
     return 0
 
 
@@ -948,11 +944,7 @@ def run_mechanism(args: argparse.Namespace) -> int:
             print(f"{s['controller']}: {s['plot_note']}")
         if s.get("safe_reason"):
             print(f"{s['controller']}: haptic-pc went safe: {s['safe_reason']}")
-    doc = summaries[0] if len(summaries) == 1 else {"runs": summaries}
-    path = args.summary or args.run_dir / "summary.json"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(doc, indent=2) + "\n")
-    print(f"summary: {path}")
+    write_summary(summaries, args.summary, args.run_dir)
     return 0
 
 

@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from demo.processes import spawn_logged, stop_all, wait_line
+from demo.summary import write_summary
 
 __all__ = ["ROBOT_CONTROLLERS", "add_robot_arguments", "check_robot_args", "run_robot"]
 
@@ -368,9 +369,5 @@ def run_robot(args: argparse.Namespace) -> int:
     print(format_robot_table(summaries))
     for s in summaries:
         print(f"{s['controller']}: plot {s.get('plot')}, snapshot {s.get('snapshot')}")
-    doc = summaries[0] if len(summaries) == 1 else {"runs": summaries}
-    path = args.summary or args.run_dir / "summary.json"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(doc, indent=2) + "\n")
-    print(f"summary: {path}")
+    write_summary(summaries, args.summary, args.run_dir)
     return 0

@@ -27,6 +27,7 @@ sees it after calibration):
 from __future__ import annotations
 
 import csv
+import json
 import math
 import statistics
 from collections.abc import Iterable
@@ -35,7 +36,14 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["CycleTrace", "Press", "find_presses", "read_cycle_log", "summarize_presses"]
+__all__ = [
+    "CycleTrace",
+    "Press",
+    "find_presses",
+    "read_cycle_log",
+    "summarize_presses",
+    "write_summary",
+]
 
 
 @dataclass
@@ -182,3 +190,14 @@ def summarize_presses(
         if ps
         else nan,
     }
+
+
+def write_summary(summaries: list[dict], path: Path | None, run_dir: Path) -> Path:
+    """``summary.json``: one run's summary, or ``{"runs": [...]}`` for several (--compare),
+    at ``path`` (``--summary``) or in the run folder; prints and returns where."""
+    doc = summaries[0] if len(summaries) == 1 else {"runs": summaries}
+    out = Path(path) if path is not None else Path(run_dir) / "summary.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(doc, indent=2) + "\n")
+    print(f"summary: {out}")
+    return out
