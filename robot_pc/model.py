@@ -30,7 +30,13 @@ from dataclasses import dataclass
 import protocol
 from protocol import Force, StatusCode
 from shared.spec import DEVICE
-from vr_pc.contact_model import MODE_NAMES, ContactParams, ContactState, Surface
+from vr_pc.contact_model import (
+    MODE_NAMES,
+    ContactParams,
+    ContactState,
+    Surface,
+    checked_report,
+)
 
 from .scene import RobotScene
 from .sensing import RobotReading, SensorFault, SensorWatch, reply_for
@@ -139,13 +145,7 @@ class RobotModel:
 
     def update(self, beta_deg: int, t_s: float) -> ContactState:
         """The reply to finger angle ``beta_deg`` (whole deg) arriving at ``t_s`` (s)."""
-        if isinstance(beta_deg, bool) or not isinstance(beta_deg, int):
-            raise ValueError(f"beta_deg must be a whole number of degrees, got {beta_deg!r}")
-        if not 0 <= beta_deg <= protocol.BETA_MAX_DEG:
-            raise ValueError(f"beta_deg must be in 0..{protocol.BETA_MAX_DEG}, got {beta_deg}")
-        t = float(t_s)
-        if not math.isfinite(t):
-            raise ValueError(f"t_s must be finite, got {t_s!r}")
+        t = checked_report(beta_deg, t_s)
         with self.lock:
             return self._update(beta_deg, t)
 

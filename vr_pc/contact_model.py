@@ -356,6 +356,19 @@ def velocity_step_m_per_s(
     return fingertip_length_m * math.radians(1.0) * exchange_hz
 
 
+def checked_report(beta_deg: int, t_s: float) -> float:
+    """A display's input checked: ``beta_deg`` a whole degree in 0..180, ``t_s`` finite;
+    returns ``t_s`` as a float. ValueError otherwise."""
+    if isinstance(beta_deg, bool) or not isinstance(beta_deg, int):
+        raise ValueError(f"beta_deg must be a whole number of degrees, got {beta_deg!r}")
+    if not 0 <= beta_deg <= protocol.BETA_MAX_DEG:
+        raise ValueError(f"beta_deg must be in 0..{protocol.BETA_MAX_DEG}, got {beta_deg}")
+    t = float(t_s)
+    if not math.isfinite(t):
+        raise ValueError(f"t_s must be finite, got {t_s!r}")
+    return t
+
+
 class ContactModel:
     """Turns each received beta into the reply byte, remembering the last one.
 
@@ -439,14 +452,7 @@ class ContactModel:
 
     def update(self, beta_deg: int, t_s: float) -> ContactState:
         """The contact state for finger angle ``beta_deg`` (whole deg) arriving at ``t_s`` (s)."""
-        if isinstance(beta_deg, bool) or not isinstance(beta_deg, int):
-            raise ValueError(f"beta_deg must be a whole number of degrees, got {beta_deg!r}")
-        if not 0 <= beta_deg <= protocol.BETA_MAX_DEG:
-            raise ValueError(f"beta_deg must be in 0..{protocol.BETA_MAX_DEG}, got {beta_deg}")
-        t = float(t_s)
-        if not math.isfinite(t):
-            raise ValueError(f"t_s must be finite, got {t_s!r}")
-        return self.compute(beta_deg, t)
+        return self.compute(beta_deg, checked_report(beta_deg, t_s))
 
     def compute(self, beta_deg: float, t_s: float) -> ContactState:
         """The model itself, for any finite angle ``beta_deg`` (deg) at ``t_s`` (s).
